@@ -1,0 +1,19 @@
+# Sourced by scripts/demo and scripts/test: make .venv if missing and install
+# the project into it (idempotent; pip does nothing when all is in place).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+PY="${PYTHON:-python3}"
+if [ ! -x .venv/bin/python ]; then
+    echo "bootstrap: creating .venv with $($PY --version)"
+    "$PY" -m venv .venv
+fi
+STAMP=.venv/.mavcoop-installed
+if [ ! -f "$STAMP" ] || [ pyproject.toml -nt "$STAMP" ]; then
+    echo "bootstrap: installing mavcoop and its dependencies into .venv"
+    .venv/bin/python -m pip install -q --disable-pip-version-check -e ".[test]"
+    touch "$STAMP"
+else
+    echo "bootstrap: .venv is up to date"
+fi
+export PATH="$ROOT/.venv/bin:$PATH"
