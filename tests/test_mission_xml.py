@@ -1,0 +1,287 @@
+"""Mission XML: the paper's file loads as the paper describes, and every
+broken file is refused with a located message (all problems at once)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from planner import cli
+from planner.errors import MavcoopError, MissionFileError, Problem
+from planner.mission.model import AircraftStatus, AircraftType, TaskStatus, TcasSettings
+from planner.mission.xmlio import _hardened_parser, load_mission, parse_mission
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = Path(__file__).resolve().parent / "data"
+BROKEN = DATA / "broken"
+PAPER = REPO / "missions" / "paper.xml"
+MINIMAL = DATA / "minimal.xml"
+
+
+def problems_of(path: Path | str) -> list[Problem]:
+    with pytest.raises(MissionFileError) as info:
+        load_mission(path)
+    return info.value.problems
+
+
+# --- the paper's mission -----------------------------------------------------
+
+def test_paper_mission_contents():
+    m = load_mission(PAPER)
+    assert m.name == "paper"
+    assert (m.home.lat, m.home.lon, m.home.alt) == (43.46223, 1.27289, 185.0)
+    expected_wps = {
+        "HOME": (0, 0, 0), "STDBY1": (-200, 120, 80), "STDBY2": (200, 120, 80),
+        "STDBY3": (0, -300, 80), "S1": (-320, 300, 80), "S2": (0, 700, 80),
+        "S3": (320, 300, 80), "AF": (-400, 0, 40), "TD": (-100, 0, 0),
+    }
+    assert list(m.waypoints) == list(expected_wps)  # file order kept
+    for name, xyz in expected_wps.items():
+        wp = m.waypoint(name)
+        assert (wp.x, wp.y, wp.alt) == xyz
+        assert wp.line > 0
+    assert [(a.name, a.sysid, a.standby, a.color) for a in m.aircraft] == [
+        ("red", 1, "STDBY1", "red"), ("yellow", 2, "STDBY2", "yellow"), ("blue", 3, "STDBY3", "blue")]
+    assert all(a.type is AircraftType.FIXED_WING and a.cruise_speed == 15.0 for a in m.aircraft)
+    assert [(t.name, t.corner1, t.corner2, t.spacing, t.priority, t.altitude) for t in m.tasks] == [
+        ("S1-S2", "S1", "S2", 80.0, 1.0, None), ("S2-S3", "S2", "S3", 80.0, 1.0, None)]
+    assert all(t.aircraft_type is AircraftType.FIXED_WING for t in m.tasks)
+    assert (m.landing_approach, m.landing_touchdown) == ("AF", "TD")
+    assert (m.cruise_altitude, m.loiter_radius, m.launch_interval,
+            m.heartbeat_timeout, m.priority_weight) == (80, 60, 10, 5, 60)
+    assert m.tcas == TcasSettings(0.5, 10.0, 5.0, 10.0, 15.0, 1.5, 20.0, 150.0)
+    assert m.source == str(PAPER)
+
+
+def test_paper_red_and_yellow_wait_nearer_the_zones_than_blue():
+    m = load_mission(PAPER)
+    zone_centres = [(-160.0, 500.0), (160.0, 500.0)]  # S1-S2 and S2-S3 by hand
+
+    def nearest(a):
+        wp = m.waypoint(a.standby)
+        return min(((wp.x - x) ** 2 + (wp.y - y) ** 2) ** 0.5 for x, y in zone_centres)
+
+    red, yellow, blue = (nearest(m.aircraft_named(n)) for n in ("red", "yellow", "blue"))
+    assert max(red, yellow) < blue
+
+
+def test_lookups_and_immutability():
+    m = load_mission(PAPER)
+    assert m.aircraft_by_sysid(3).name == "blue"
+    assert m.aircraft_by_sysid(200) is None
+    assert m.aircraft_named("yellow").sysid == 2
+    assert m.task_named("S2-S3").corner2 == "S3"
+    with pytest.raises(KeyError):
+        m.waypoint("NOPE")
+    with pytest.raises(KeyError):
+        m.aircraft_named("green")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.name = "other"  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        m.waypoints["X"] = m.waypoint("HOME")  # type: ignore[index]
+    assert load_mission(PAPER) == m
+    hash(m)
+
+
+def test_statuses_are_the_papers():
+    assert [s.value for s in AircraftStatus] == ["UNSTARTED", "WORKING", "ALIVE", "DEAD"]
+    assert [s.value for s in TaskStatus] == ["UNALLOCATED", "ALLOCATED", "DONE", "FAILED"]
+    assert AircraftType("fixedwing") is AircraftType.FIXED_WING
+    assert AircraftType("multirotor") is AircraftType.MULTIROTOR
+
+
+def test_minimal_defaults_and_colours():
+    m = load_mission(MINIMAL)
+    assert (m.cruise_altitude, m.loiter_radius, m.launch_interval,
+            m.heartbeat_timeout, m.priority_weight) == (80, 60, 10, 5, 60)
+    assert m.tcas == TcasSettings()
+    assert (m.landing_approach, m.landing_touchdown) == (None, None)
+    assert [a.color for a in m.aircraft] == ["red", "yellow"]
+    renamed = MINIMAL.read_bytes().replace(b'name="yellow"', b'name="uav7"')
+    m2 = parse_mission(renamed, "renamed.xml")
+    colour = m2.aircraft_named("uav7").color
+    assert colour.startswith("#") and len(colour) == 7
+
+
+def test_sections_in_any_order_and_optional_attributes():
+    text = MINIMAL.read_text()
+    head, rest = text.split("  <waypoints>", 1)
+    wps, tail = rest.split("  </waypoints>\n", 1)
+    fleet_start = tail.index("  <fleet>")
+    # put the waypoints after the fleet
+    reordered = head + tail[:fleet_start] + tail[fleet_start:].replace(
+        "  </fleet>\n", "  </fleet>\n  <waypoints>" + wps + "  </waypoints>\n", 1)
+    reordered = reordered.replace('aircraft_type="fixedwing"/>', 'aircraft_type="fixedwing" altitude="120"/>')
+    m = parse_mission(reordered.encode(), "reordered.xml")
+    assert m.tasks[0].altitude == 120.0
+    assert len(m.waypoints) == 5
+
+
+# --- the broken corpus ------------------------------------------------------
+# file -> [(line, fragment of the message)], each one must be reported.
+BROKEN_EXPECTED: dict[str, list[tuple[int, str]]] = {
+    "malformed_mismatch.xml": [(10, "malformed XML: Opening and ending tag mismatch")],
+    "malformed_attribute.xml": [(6, "malformed XML:")],
+    "undefined_entity.xml": [(2, "malformed XML: Entity 'undefined' not defined")],
+    "schema_missing_attribute.xml": [(12, "The attribute 'sysid' is required")],
+    "schema_unknown_attribute.xml": [(12, "attribute 'cruise_sped' is not allowed")],
+    "schema_sysid_range.xml": [(13, "maximum value allowed ('254')")],
+    "schema_bad_type.xml": [(13, "'helicopter' is not an element of the set")],
+    "schema_bad_number.xml": [(8, "'-320m' is not a valid value of the atomic type 'xs:double'")],
+    "schema_wrong_root.xml": [(2, "Element 'plan'")],
+    "schema_missing_fleet.xml": [(2, "Missing child element(s)")],
+    "unknown_standby.xml": [(13, "standby waypoint 'STDBY9' is not declared (did you mean 'STDBY2'?)")],
+    "unknown_corner.xml": [(16, "corner2 waypoint 'S4' is not declared")],
+    "landing_unknown.xml": [(15, "approach waypoint 'AF' is not declared")],
+    "duplicate_waypoint.xml": [(9, "duplicate waypoint name 'S1' (first declared at line 8)")],
+    "duplicate_aircraft.xml": [(13, "duplicate aircraft name 'red' (first declared at line 12)")],
+    "duplicate_sysid.xml": [(13, "duplicate sysid 1 (already used by aircraft 'red' at line 12)")],
+    "duplicate_task.xml": [(17, "duplicate task name 'S1-S2' (first declared at line 16)")],
+    "no_capable_aircraft.xml": [(16, "no aircraft in the fleet can do it (it needs a multirotor")],
+    "nan_coordinate.xml": [(7, "waypoint 'STDBY2': y='NaN' is not a finite number")],
+    "inf_speed.xml": [(12, "aircraft 'red': cruise_speed='INF' is not a finite number")],
+    "zero_spacing.xml": [(16, "spacing=0 must be > 0")],
+    "negative_speed.xml": [(13, "cruise_speed=-3 must be > 0")],
+    "degenerate_rectangle.xml": [(16, "degenerate rectangle (320 m x 0 m)")],
+    "bad_latitude.xml": [(3, "lat=143.5 must be within -90..90")],
+    "tcas_order.xml": [(3, "tau_ra=8 must not exceed tau_ta=4")],
+    "many_problems.xml": [
+        (7, "'inf' is not a valid value of the atomic type 'xs:double'"),
+        (12, "'fast' is not a valid value of the atomic type 'xs:double'"),
+        (13, "standby waypoint 'STDBY3' is not declared"),
+        (16, "spacing=-80 must be > 0"),
+    ],
+    "entity_bomb.xml": [(3, "DOCTYPE declarations are not allowed")],
+    "external_entity.xml": [(2, "DOCTYPE declarations are not allowed")],
+    "non_utf8.xml": [(3, "not UTF-8 text (byte 0xE9")],
+    "latin1_declared.xml": [(1, "encoding 'ISO-8859-1'; mission files must be UTF-8")],
+    "binary_junk.xml": [(1, "not UTF-8 text (byte 0x89")],
+    "empty.xml": [(0, "file is empty")],
+    "whitespace_only.xml": [(0, "file is empty")],
+}
+
+
+def test_every_broken_file_has_an_expectation():
+    assert sorted(os.listdir(BROKEN)) == sorted(BROKEN_EXPECTED)
+
+
+@pytest.mark.parametrize("name", sorted(BROKEN_EXPECTED))
+def test_broken_file_is_refused_with_located_messages(name):
+    path = BROKEN / name
+    rendered = [str(p) for p in problems_of(path)]
+    for line, fragment in BROKEN_EXPECTED[name]:
+        prefix = f"{path}:{line}: "
+        assert any(r.startswith(prefix) and fragment in r for r in rendered), (prefix, fragment, rendered)
+    # every problem is located in this file, and sorted by line
+    assert all(r.startswith(f"{path}:") for r in rendered)
+    lines = [p.line for p in problems_of(path)]
+    assert lines == sorted(lines)
+
+
+def test_many_problems_are_reported_in_one_pass():
+    assert len(problems_of(BROKEN / "many_problems.xml")) == 4
+
+
+def test_facet_errors_are_not_said_twice():
+    rendered = [str(p) for p in problems_of(BROKEN / "schema_sysid_range.xml")]
+    assert len(rendered) == 1, rendered
+
+
+def test_entity_bomb_is_refused_fast():
+    start = time.perf_counter()
+    problems_of(BROKEN / "entity_bomb.xml")
+    assert time.perf_counter() - start < 2.0
+
+
+def test_external_entity_is_never_read(tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOP-SECRET-MARKER")
+    doc = tmp_path / "xxe.xml"
+    doc.write_text(
+        '<?xml version="1.0"?>\n'
+        f'<!DOCTYPE mission [ <!ENTITY s SYSTEM "{secret.as_uri()}"> ]>\n'
+        '<mission name="x"><waypoints>&s;</waypoints></mission>\n')
+    problems = problems_of(doc)
+    assert "TOP-SECRET-MARKER" not in "\n".join(map(str, problems))
+    assert str(problems[0]).startswith(f"{doc}:2: DOCTYPE declarations are not allowed")
+    # defence in depth: even past the DOCTYPE check, the parser itself
+    # leaves the entity unexpanded.
+    from lxml import etree
+    root = etree.fromstring(doc.read_bytes(), _hardened_parser())
+    assert b"TOP-SECRET-MARKER" not in etree.tostring(root)
+
+
+def test_missing_file_and_directory(tmp_path):
+    missing = tmp_path / "nope.xml"
+    [p] = problems_of(missing)
+    assert str(p).startswith(f"{missing}:0: cannot read: ")
+    [p] = problems_of(tmp_path)
+    assert str(p) == f"{tmp_path}:0: cannot read: is a directory"
+
+
+def test_problem_and_error_rendering():
+    p = Problem("a.xml", 7, "bad thing")
+    assert str(p) == "a.xml:7: bad thing"
+    err = MissionFileError([p, Problem("a.xml", 9, "worse")])
+    assert str(err) == "a.xml:7: bad thing\na.xml:9: worse"
+    assert isinstance(err, MavcoopError)
+
+
+# --- the command line ------------------------------------------------------
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "planner", *args], cwd=REPO,
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_cli_validate_ok():
+    r = run_cli("validate", "missions/paper.xml")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "missions/paper.xml: mission 'paper': 3 aircraft, 2 tasks, 9 waypoints: OK\n"
+    assert r.stderr == ""
+
+
+@pytest.mark.parametrize("name", ["many_problems.xml", "entity_bomb.xml", "non_utf8.xml",
+                                  "empty.xml", "malformed_mismatch.xml", "binary_junk.xml"])
+def test_cli_validate_broken(name):
+    rel = f"tests/data/broken/{name}"
+    r = run_cli("validate", rel)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    assert r.stdout == ""
+    for line, fragment in BROKEN_EXPECTED[name]:
+        assert any(l.startswith(f"{rel}:{line}: ") and fragment in l
+                   for l in r.stderr.splitlines()), r.stderr
+
+
+def test_cli_bad_invocations_exit_2_without_traceback(tmp_path):
+    for args in ([], ["frobnicate"], ["validate"], ["validate", str(tmp_path / "missing.xml")],
+                 ["validate", str(tmp_path)]):
+        r = run_cli(*args)
+        assert r.returncode == 2, args
+        assert "Traceback" not in r.stderr, args
+
+
+def test_cli_reports_every_file():
+    r = run_cli("validate", "missions/paper.xml", "tests/data/broken/empty.xml")
+    assert r.returncode == 2
+    assert "missions/paper.xml: mission 'paper'" in r.stdout
+    assert "tests/data/broken/empty.xml:0: file is empty" in r.stderr
+
+
+def test_main_turns_any_mavcoop_error_into_exit_2(monkeypatch, capsys):
+    def add_boom(subparsers):
+        p = subparsers.add_parser("boom")
+        p.set_defaults(handler=lambda args: (_ for _ in ()).throw(MavcoopError("it broke")))
+
+    monkeypatch.setattr(cli, "SUBCOMMANDS", [*cli.SUBCOMMANDS, add_boom])
+    assert cli.main(["boom"]) == 2
+    assert "it broke" in capsys.readouterr().err
+    assert cli.main(["--help"]) == 0
+    assert cli.main(["validate", str(PAPER)]) == 0
