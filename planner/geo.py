@@ -1,0 +1,33 @@
+"""Local tangent-plane metres (x east, y north) about the mission's HOME, to and
+from WGS84 degrees. Equirectangular: exact enough over the few kilometres a
+mission spans (error well under a metre at 5 km)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+EARTH_RADIUS = 6_378_137.0
+
+
+@dataclass(frozen=True)
+class GeoOrigin:
+    lat: float
+    lon: float
+    alt: float  # AMSL metres
+
+    def to_global(self, x: float, y: float) -> tuple[float, float]:
+        """Local metres -> (lat, lon) degrees."""
+        lat = self.lat + math.degrees(y / EARTH_RADIUS)
+        lon = self.lon + math.degrees(x / (EARTH_RADIUS * math.cos(math.radians(self.lat))))
+        return lat, lon
+
+    def to_local(self, lat: float, lon: float) -> tuple[float, float]:
+        """(lat, lon) degrees -> local metres (x east, y north)."""
+        y = math.radians(lat - self.lat) * EARTH_RADIUS
+        x = math.radians(lon - self.lon) * EARTH_RADIUS * math.cos(math.radians(self.lat))
+        return x, y
+
+    def to_int(self, x: float, y: float) -> tuple[int, int]:
+        """Local metres -> (lat, lon) in degE7, as MISSION_ITEM_INT carries them."""
+        lat, lon = self.to_global(x, y)
+        return round(lat * 1e7), round(lon * 1e7)

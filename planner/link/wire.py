@@ -1,0 +1,52 @@
+"""The MAVLink dialect and the wire structs the planner builds.
+
+Kept apart from the domain: the rest of the planner talks in `MissionItem`s
+and local metres; only this module and the protocol clients know field names.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+
+MAV = mavlink
+GCS_SYSID = 255
+GCS_COMPID = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190, as QGroundControl uses
+AUTOPILOT_COMPID = mavlink.MAV_COMP_ID_AUTOPILOT1
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    """One mission item as the mission protocol carries it (MISSION_ITEM_INT)."""
+
+    command: int
+    frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    x: int = 0  # latitude degE7 for *_INT frames
+    y: int = 0  # longitude degE7
+    z: float = 0.0  # altitude metres in the frame's reference
+    autocontinue: int = 1
+
+    def to_message(self, target_system: int, target_component: int, seq: int,
+                   mission_type: int = 0) -> mavlink.MAVLink_message:
+        return mavlink.MAVLink_mission_item_int_message(
+            target_system, target_component, seq, self.frame, self.command, 0,
+            self.autocontinue, self.param1, self.param2, self.param3, self.param4,
+            self.x, self.y, self.z, mission_type)
+
+    @classmethod
+    def from_message(cls, msg: mavlink.MAVLink_message) -> "MissionItem":
+        return cls(command=msg.command, frame=msg.frame, param1=msg.param1,
+                   param2=msg.param2, param3=msg.param3, param4=msg.param4,
+                   x=msg.x, y=msg.y, z=msg.z, autocontinue=msg.autocontinue)
+
+
+def enum_name(enum: str, value: int) -> str:
+    """MAV_MISSION_RESULT 13 -> 'MAV_MISSION_INVALID_SEQUENCE' (or the number)."""
+    entry = mavlink.enums.get(enum, {}).get(value)
+    return entry.name if entry is not None else f"{enum}({value})"

@@ -1,0 +1,74 @@
+"""Autopilot profiles: how each autopilot family is told to do the few things
+the planner needs (start a mission, change altitude now, land), chosen from
+the vehicle's own HEARTBEAT. The built-in SITL presents itself as ArduPilot,
+so it is flown through the ArduPilot profiles like a real ArduPlane/ArduCopter.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .link.command_client import CommandTransaction
+from .link.wire import AUTOPILOT_COMPID, MAV, MissionItem
+
+
+@dataclass(frozen=True)
+class AutopilotProfile:
+    name: str
+    auto_mode: int           # custom_mode for mission flight
+    loiter_mode: int
+    home_at_seq0: bool       # ArduPilot stores home as mission item 0
+
+    def _cmd(self, sysid: int, command: int, *params: float, **kw) -> CommandTransaction:
+        return CommandTransaction(sysid, AUTOPILOT_COMPID, command, params, **kw)
+
+    def set_mode(self, sysid: int, custom_mode: int) -> CommandTransaction:
+        return self._cmd(sysid, MAV.MAV_CMD_DO_SET_MODE,
+                         MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode)
+
+    def arm(self, sysid: int) -> CommandTransaction:
+        return self._cmd(sysid, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+
+    def first_item(self) -> int:
+        """Mission seq of the first real item."""
+        return 1 if self.home_at_seq0 else 0
+
+    def wrap_mission(self, home: MissionItem, items: list[MissionItem]) -> list[MissionItem]:
+        return [home, *items] if self.home_at_seq0 else list(items)
+
+    def launch(self, sysid: int) -> list[CommandTransaction]:
+        """Commands that start an uploaded mission from the ground."""
+        return [self.set_mode(sysid, self.auto_mode), self.arm(sysid)]
+
+    def start_mission(self, sysid: int, seq: int) -> list[CommandTransaction]:
+        """Commands that make an airborne vehicle fly a new mission from `seq`."""
+        return [self._cmd(sysid, MAV.MAV_CMD_DO_SET_MISSION_CURRENT, seq),
+                self.set_mode(sysid, self.auto_mode)]
+
+    def change_altitude(self, sysid: int, altitude: float) -> CommandTransaction:
+        """Retarget the altitude (relative to home) the vehicle flies now."""
+        return self._cmd(sysid, MAV.MAV_CMD_DO_CHANGE_ALTITUDE, altitude,
+                         MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT)
+
+    def inject_battery_failure(self, sysid: int) -> CommandTransaction:
+        return self._cmd(sysid, MAV.MAV_CMD_INJECT_FAILURE,
+                         MAV.FAILURE_UNIT_SYSTEM_BATTERY, MAV.FAILURE_TYPE_OFF, 0)
+
+
+ARDUPLANE = AutopilotProfile("ArduPlane", auto_mode=10, loiter_mode=12, home_at_seq0=True)
+ARDUCOPTER = AutopilotProfile("ArduCopter", auto_mode=3, loiter_mode=5, home_at_seq0=True)
+
+
+class UnsupportedAutopilot(Exception):
+    pass
+
+
+def profile_for(autopilot: int, vehicle_type: int) -> AutopilotProfile:
+    """Pick the profile from HEARTBEAT.autopilot and HEARTBEAT.type."""
+    if autopilot == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
+        if vehicle_type == MAV.MAV_TYPE_FIXED_WING:
+            return ARDUPLANE
+        if vehicle_type in (MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR,
+                            MAV.MAV_TYPE_OCTOROTOR, MAV.MAV_TYPE_TRICOPTER):
+            return ARDUCOPTER
+    raise UnsupportedAutopilot(
+        f"no autopilot profile for autopilot {autopilot}, type {vehicle_type}")

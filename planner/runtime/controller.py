@@ -1,0 +1,501 @@
+"""Algorithm 3 of the paper over MAVLink: standby, allocate, execute, replan.
+
+The controller owns the run's state; everything it learns comes from the
+vehicles' telemetry and everything it decides goes out as mission uploads and
+commands through the hub. Pure decisions (allocation, coverage, TCAS) are
+called from here; this module does the orchestration and the bookkeeping.
+"""
+from __future__ import annotations
+
+import asyncio
+import math
+from dataclasses import dataclass, field
+
+from ..allocation import Candidate, Job, allocate
+from ..clock import MissionClock
+from ..coverage import survey_lanes, turn_radius
+from ..errors import MavcoopError
+from ..link.command_client import CommandOutcome, CommandTransaction
+from ..link.hub import Hub
+from ..link.mission_client import MissionUpload, TransferOutcome
+from ..link.telemetry import FleetTelemetry, VehicleState
+from ..link.wire import AUTOPILOT_COMPID, MAV
+from ..mission.model import AircraftStatus, AircraftType, Mission, TaskStatus
+from ..profiles import UnsupportedAutopilot, profile_for
+from ..tcas import Tcas, Track
+from .missions import MissionBuilder, PlannedMission
+from .phases import PhaseClock, PhaseSample
+from .state import Aircraft, RunState, Task
+from .timeline import Timeline
+
+CONTROL_PERIOD = 0.2      # mission seconds between control cycles
+BANK_LIMIT_DEG = 35.0     # planning assumption for the turn radius outside zones
+
+
+class RunError(MavcoopError):
+    pass
+
+
+@dataclass(frozen=True)
+class OperatorEvent:
+    time: float
+    action: str      # "kill"
+    aircraft: str
+
+
+@dataclass
+class RunOptions:
+    fleet_timeout: float = 60.0       # mission seconds to wait for every aircraft
+    max_duration: float = 3600.0      # mission seconds before the run gives up
+    tcas: bool = True
+    events: list[OperatorEvent] = field(default_factory=list)
+
+
+@dataclass
+class AdvisoryRecord:
+    time: float
+    sysid: int
+    name: str
+    sense: int
+    target: float
+    intruder: str
+    position: tuple[float, float, float]
+
+
+class MissionController:
+    def __init__(self, mission: Mission, hub: Hub, clock: MissionClock,
+                 timeline: Timeline, options: RunOptions | None = None) -> None:
+        self.mission = mission
+        self.hub = hub
+        self.clock = clock
+        self.timeline = timeline
+        self.options = options or RunOptions()
+        from ..geo import GeoOrigin
+        self.origin = GeoOrigin(mission.home.lat, mission.home.lon, mission.home.alt)
+        self.telemetry = FleetTelemetry(self.origin, clock.now)
+        hub.subscribe(self.telemetry.on_message)
+        self.telemetry.listeners.append(self._on_vehicle_message)
+        self.builder = MissionBuilder(mission, self.origin)
+        self.state = RunState(
+            {a.name: Aircraft(a, planned_altitude=mission.cruise_altitude) for a in mission.aircraft},
+            {t.name: Task(t) for t in mission.tasks}, timeline)
+        self.phases = PhaseClock()
+        self.tcas = Tcas(mission.tcas)
+        self.advisories: list[AdvisoryRecord] = []
+        self.tracks: dict[str, list[tuple[float, float, float, float]]] = {
+            a.name: [] for a in mission.aircraft}
+        self._pending_events = sorted(self.options.events, key=lambda e: e.time)
+        self._commanded_alt: dict[int, tuple[float, int]] = {}   # sysid -> (target, mission seq)
+        self._background: set[asyncio.Task] = set()
+        self._started = False
+        self._replan_needed = False
+        self._death_pending: list[str] = []
+        self._stop = asyncio.Event()
+        self.finished_reason = ""
+
+    # -- helpers -------------------------------------------------------------
+    def now(self) -> float:
+        return self.clock.now()
+
+    def vehicle(self, ac: Aircraft) -> VehicleState:
+        return self.telemetry.get(ac.spec.sysid)
+
+    def _spawn(self, coro) -> asyncio.Task:
+        task = asyncio.get_running_loop().create_task(coro)
+        self._background.add(task)
+        task.add_done_callback(self._background.discard)
+        return task
+
+    async def command(self, txn: CommandTransaction, sample: PhaseSample | None = None) -> CommandOutcome:
+        outcome: CommandOutcome = await self.hub.run(txn)
+        return outcome
+
+    async def upload(self, ac: Aircraft, plan: PlannedMission) -> TransferOutcome:
+        return await self.hub.run(MissionUpload(ac.spec.sysid, AUTOPILOT_COMPID, list(plan.items)))
+
+    async def _commands(self, ac: Aircraft, txns: list[CommandTransaction]) -> str | None:
+        """Run commands in order; the first failure's description, or None."""
+        for txn in txns:
+            outcome = await self.command(txn)
+            if not outcome.ok:
+                return str(outcome)
+        return None
+
+    # -- run -----------------------------------------------------------------------
+    async def run(self) -> None:
+        await self._wait_for_fleet()
+        tcas_task = self._spawn(self._tcas_loop()) if self.options.tcas else None
+        self._spawn(self._initialise())
+        try:
+            await self._control_loop()
+        finally:
+            if tcas_task is not None:
+                tcas_task.cancel()
+            for t in list(self._background):
+                t.cancel()
+            await asyncio.gather(*self._background, return_exceptions=True)
+
+    async def _wait_for_fleet(self) -> None:
+        deadline = self.now() + self.options.fleet_timeout
+        missing = set(self.state.aircraft)
+        while True:
+            for ac in self.state.aircraft.values():
+                v = self.vehicle(ac)
+                if ac.name in missing and v.heard >= 0 and v.has_position:
+                    try:
+                        ac.profile = profile_for(v.autopilot, v.vehicle_type)
+                    except UnsupportedAutopilot as exc:
+                        raise RunError(f"aircraft {ac.name} (sysid {ac.spec.sysid}): {exc}") from None
+                    missing.discard(ac.name)
+                    self.timeline.add(self.now(), "connect", ac.name,
+                                      f"sysid {ac.spec.sysid} heard: {ac.profile.name}, "
+                                      f"{'armed' if v.armed else 'disarmed'}")
+            if not missing:
+                return
+            if self.now() > deadline:
+                names = ", ".join(f"{n} (sysid {self.state.aircraft[n].spec.sysid})"
+                                  for n in sorted(missing))
+                raise RunError(f"no heartbeat and position from {names} within "
+                               f"{self.options.fleet_timeout:.0f} s of mission time")
+            await self.clock.sleep(0.1)
+
+    # -- step 2: initialisation ----------------------------------------------------
+    async def _initialise(self) -> None:
+        first = True
+        for ac in self.state.aircraft.values():
+            if not first:
+                await self.clock.sleep(self.mission.launch_interval)
+            first = False
+            if ac.status is AircraftStatus.DEAD:
+                continue
+            await self._launch(ac)
+
+    async def _launch(self, ac: Aircraft) -> None:
+        assert ac.profile is not None
+        v = self.vehicle(ac)
+        with self.phases.phase("initialisation") as sample:
+            with PhaseClock.computing(sample):
+                plan = self.builder.standby(ac.spec, ac.profile, takeoff=not v.airborne)
+            result = await self.upload(ac, plan)
+            if not result.ok:
+                self.timeline.add(self.now(), "error", ac.name, f"standby mission upload failed: {result.detail}")
+                return
+            ac.plan = plan
+            ac.planned_altitude = self._standby_altitude(ac)
+            txns = (ac.profile.launch(ac.spec.sysid) if not v.airborne
+                    else ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+            failure = await self._commands(ac, txns)
+        if failure:
+            self.timeline.add(self.now(), "error", ac.name, f"launch failed: {failure}")
+            return
+        ac.launched = True
+        sb = self.mission.waypoint(ac.spec.standby)
+        self.timeline.add(self.now(), "launch", ac.name,
+                          f"mission of {len(plan)} items accepted: take off, circle {ac.spec.standby} "
+                          f"({sb.x:.0f}, {sb.y:.0f}) at {ac.planned_altitude:.0f} m")
+
+    def _standby_altitude(self, ac: Aircraft) -> float:
+        wp = self.mission.waypoint(ac.spec.standby)
+        return wp.alt if wp.alt > 0 else self.mission.cruise_altitude
+
+    # -- the control cycle -----------------------------------------------------------
+    async def _control_loop(self) -> None:
+        t_end = self.now() + self.options.max_duration
+        while not self._stop.is_set():
+            now = self.now()
+            self._fire_events(now)
+            self._watch_health(now)
+            self._watch_standby(now)
+            if self._death_pending:
+                await self._replan(now)
+            elif self._ready_to_allocate():
+                await self._allocate(now, "starting" if not self._started else "updating")
+                self._started = True
+            if self._finished():
+                return
+            if now > t_end:
+                self.finished_reason = f"gave up after {self.options.max_duration:.0f} s"
+                self.timeline.add(now, "end", "planner", self.finished_reason)
+                return
+            await self.clock.sleep(CONTROL_PERIOD)
+
+    def stop(self, why: str) -> None:
+        self.finished_reason = why
+        self._stop.set()
+
+    def _fire_events(self, now: float) -> None:
+        while self._pending_events and self._pending_events[0].time <= now:
+            ev = self._pending_events.pop(0)
+            self.operator(ev.action, ev.aircraft)
+
+    def operator(self, action: str, name: str) -> str:
+        """An operator's order (scripted or typed): the paper's "Kill AC"."""
+        ac = self.state.aircraft.get(name)
+        if ac is None:
+            return f"no aircraft named {name!r}"
+        if action == "kill":
+            assert ac.profile is not None
+            self.timeline.add(self.now(), "operator", name,
+                              "Kill AC: MAV_CMD_INJECT_FAILURE (battery off) sent")
+            self._spawn(self._send_and_log(ac, ac.profile.inject_battery_failure(ac.spec.sysid)))
+            return f"kill sent to {name}"
+        return f"unknown action {action!r}"
+
+    async def _send_and_log(self, ac: Aircraft, txn: CommandTransaction) -> None:
+        outcome = await self.command(txn)
+        if not outcome.ok:
+            self.timeline.add(self.now(), "error", ac.name, str(outcome))
+
+    # -- health: Algorithm 2's trigger ------------------------------------------------
+    def _watch_health(self, now: float) -> None:
+        for ac in self.state.aircraft.values():
+            if ac.status is AircraftStatus.DEAD or not ac.launched:
+                continue
+            v = self.vehicle(ac)
+            reason = ""
+            if v.battery_failing:
+                reason = f"battery {MAV.enums['MAV_BATTERY_CHARGE_STATE'][v.charge_state].name.split('_')[-1]}"
+            elif v.system_status in (MAV.MAV_STATE_CRITICAL, MAV.MAV_STATE_EMERGENCY):
+                reason = f"system status {MAV.enums['MAV_STATE'][v.system_status].name}"
+            elif now - v.heard > self.mission.heartbeat_timeout:
+                reason = f"no heartbeat for {now - v.heard:.1f} s"
+            elif ac.status is not AircraftStatus.UNSTARTED and v.has_position and not v.airborne:
+                reason = "landed away from the mission"
+            if reason:
+                self._declare_dead(now, ac, reason)
+
+    def _declare_dead(self, now: float, ac: Aircraft, reason: str) -> None:
+        v = self.vehicle(ac)
+        ac.death = (v.x, v.y, v.alt)
+        ac.death_reason = reason
+        self.state.set_aircraft(now, ac, AircraftStatus.DEAD, reason)
+        if ac.task is not None:
+            task = self.state.tasks[ac.task]
+            self.state.set_task(now, task, TaskStatus.FAILED,
+                                f"{ac.name} died at lane {task.next_lane + 1} of {len(task.lanes)}")
+            self._death_pending.append(ac.name)
+        ac.task = None
+
+    def _watch_standby(self, now: float) -> None:
+        for ac in self.state.aircraft.values():
+            if not ac.launched or ac.plan is None or ac.status is AircraftStatus.DEAD:
+                continue
+            v = self.vehicle(ac)
+            if ac.status is AircraftStatus.UNSTARTED and v.mission_seq == ac.plan.loiter_seq:
+                wp = self.mission.waypoint(ac.spec.standby)
+                if math.hypot(v.x - wp.x, v.y - wp.y) < 2.5 * self.mission.loiter_radius:
+                    self.state.set_aircraft(now, ac, AircraftStatus.ALIVE,
+                                            f"circling {ac.spec.standby}")
+
+    # -- progress: MISSION_ITEM_REACHED / MISSION_CURRENT -----------------------------
+    def _on_vehicle_message(self, v: VehicleState, msg) -> None:
+        kind = msg.get_type()
+        ac = self.state.by_sysid(v.sysid)
+        if ac is None:
+            return
+        if kind == "GLOBAL_POSITION_INT":
+            track = self.tracks[ac.name]
+            if not track or self.now() - track[-1][0] >= 0.5:
+                track.append((self.now(), v.x, v.y, v.alt))
+        elif kind == "MISSION_ITEM_REACHED" and ac.task is not None and ac.plan is not None:
+            with self.phases.phase("executing") as sample, PhaseClock.computing(sample):
+                self._lane_progress(ac, msg.seq)
+        elif kind == "STATUSTEXT":
+            self.timeline.add(self.now(), "vehicle", ac.name, msg.text)
+
+    def _lane_progress(self, ac: Aircraft, seq: int) -> None:
+        assert ac.plan is not None and ac.task is not None
+        lane = ac.plan.lane_end_seq.get(seq)
+        task = self.state.tasks[ac.task]
+        if lane is None or lane < task.next_lane:
+            return
+        task.next_lane = lane + 1
+        now = self.now()
+        self.timeline.add(now, "progress", ac.name,
+                          f"{task.name}: lane {lane + 1} of {len(task.lanes)} flown")
+        if task.next_lane >= len(task.lanes):
+            self.state.set_task(now, task, TaskStatus.DONE, f"last lane flown by {ac.name}")
+            ac.task = None
+            task.aircraft = None
+            self.state.set_aircraft(now, ac, AircraftStatus.ALIVE, f"back to {ac.spec.standby}")
+            ac.planned_altitude = self._standby_altitude(ac)
+
+    # -- step 3: allocation (Algorithm 1) ---------------------------------------------
+    def _ready_to_allocate(self) -> bool:
+        if not any(t.status is TaskStatus.UNALLOCATED for t in self.state.tasks.values()):
+            return False
+        if not self._started:
+            # The paper starts the planner once every aircraft circles its standby point.
+            return all(a.status in (AircraftStatus.ALIVE, AircraftStatus.DEAD)
+                       for a in self.state.aircraft.values()) and any(
+                a.idle for a in self.state.aircraft.values())
+        return any(a.idle for a in self.state.aircraft.values())
+
+    def _lanes(self, task: Task, near: tuple[float, float] | None, speed: float) -> None:
+        if task.lanes:
+            return
+        m = self.mission
+        c1, c2 = m.waypoint(task.spec.corner1), m.waypoint(task.spec.corner2)
+        radius = turn_radius(speed, BANK_LIMIT_DEG)
+        task.lanes = survey_lanes(c1.xy, c2.xy, task.spec.spacing, radius, start_near=near)
+
+    def _decide(self, now: float) -> list[tuple[Aircraft, Task, str]]:
+        """Algorithm 1: each unallocated task to the idle aircraft of least cost."""
+        idle = [a for a in self.state.aircraft.values() if a.idle]
+        open_tasks = [t for t in self.state.tasks.values() if t.status is TaskStatus.UNALLOCATED]
+        # Lanes are laid from the corner nearest the fleet's idle aircraft.
+        for t in open_tasks:
+            if not t.lanes and idle:
+                cx = sum(self.vehicle(a).x for a in idle) / len(idle)
+                cy = sum(self.vehicle(a).y for a in idle) / len(idle)
+                best = min(idle, key=lambda a: math.hypot(self.vehicle(a).x - cx, self.vehicle(a).y - cy))
+                self._lanes(t, (self.vehicle(best).x, self.vehicle(best).y), best.spec.cruise_speed)
+        candidates = [Candidate(a.name, (self.vehicle(a).x, self.vehicle(a).y), a.spec.cruise_speed,
+                                a.spec.type) for a in idle]
+        jobs = [Job(t.name, t.lanes[t.next_lane].start, t.spec.priority, t.spec.aircraft_type)
+                for t in open_tasks if t.next_lane < len(t.lanes)]
+        decisions = []
+        for a in allocate(candidates, jobs, self.mission.priority_weight):
+            decisions.append((self.state.aircraft[a.aircraft], self.state.tasks[a.task], a.reason))
+        return decisions
+
+    async def _allocate(self, now: float, phase: str) -> None:
+        with self.phases.phase(phase) as sample:
+            with PhaseClock.computing(sample):
+                plans = self._commit(now)
+            await self._start_all(plans)
+
+    def _commit(self, now: float) -> list[tuple[Aircraft, Task, PlannedMission]]:
+        """Decide, plan each decision's mission, and set the statuses."""
+        plans = []
+        for ac, task, why in self._decide(now):
+            plans.append((ac, task, self._plan_task(ac, task)))
+            ac.task, task.aircraft = task.name, ac.name
+            self.state.set_task(now, task, TaskStatus.ALLOCATED, f"to {ac.name}")
+            self.state.set_aircraft(now, ac, AircraftStatus.WORKING, f"task {task.name}")
+            if task.flown_by:
+                self.timeline.add(now, "takeover", ac.name,
+                                  f"{task.name} from lane {task.next_lane + 1} of {len(task.lanes)} "
+                                  f"(after {', '.join(task.flown_by)}): {why}")
+            else:
+                self.timeline.add(now, "allocate", ac.name, f"{task.name}: {why}")
+            task.flown_by.append(ac.name)
+        return plans
+
+    async def _start_all(self, plans: list[tuple[Aircraft, Task, PlannedMission]]) -> None:
+        if plans:
+            await asyncio.gather(*(self._start_task(ac, t, p) for ac, t, p in plans))
+
+    def _plan_task(self, ac: Aircraft, task: Task) -> PlannedMission:
+        assert ac.profile is not None
+        alt = task.spec.altitude if task.spec.altitude is not None else self.mission.cruise_altitude
+        return self.builder.survey(ac.spec, ac.profile, task.lanes, task.next_lane, alt)
+
+    async def _start_task(self, ac: Aircraft, task: Task, plan: PlannedMission) -> None:
+        assert ac.profile is not None
+        result = await self.upload(ac, plan)
+        failure = None if result.ok else f"mission upload: {result.detail}"
+        if failure is None:
+            ac.plan = plan
+            ac.planned_altitude = (task.spec.altitude if task.spec.altitude is not None
+                                   else self.mission.cruise_altitude)
+            self._commanded_alt.pop(ac.spec.sysid, None)
+            failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+        now = self.now()
+        if failure is not None:
+            self.timeline.add(now, "error", ac.name, f"could not start {task.name}: {failure}")
+            if task.status is TaskStatus.ALLOCATED and task.aircraft == ac.name:
+                task.aircraft, ac.task = None, None
+                task.flown_by.pop()
+                self.state.set_task(now, task, TaskStatus.UNALLOCATED, "start failed")
+                if ac.status is AircraftStatus.WORKING:
+                    self.state.set_aircraft(now, ac, AircraftStatus.ALIVE, "start failed")
+            return
+        self.timeline.add(now, "start", ac.name,
+                          f"{task.name}: {len(plan)} items accepted, flying from lane "
+                          f"{task.next_lane + 1} of {len(task.lanes)}")
+
+    # -- step 4: replanning (Algorithm 2) ---------------------------------------------
+    async def _replan(self, now: float) -> None:
+        """Algorithm 2: FAILED tasks leave their dead aircraft and go back to
+        UNALLOCATED, keeping the lanes already flown; then Algorithm 1 again."""
+        self._death_pending.clear()
+        with self.phases.phase("updating") as sample:
+            with PhaseClock.computing(sample):
+                for task in self.state.tasks.values():
+                    if task.status is TaskStatus.FAILED:
+                        task.aircraft = None
+                        self.state.set_task(now, task, TaskStatus.UNALLOCATED,
+                                            f"removed from dead aircraft; resume at lane "
+                                            f"{task.next_lane + 1}")
+                plans = self._commit(now)
+            await self._start_all(plans)
+
+    def _finished(self) -> bool:
+        tasks = list(self.state.tasks.values())
+        if all(t.status is TaskStatus.DONE for t in tasks):
+            if any(a.status is AircraftStatus.UNSTARTED and a.launched
+                   for a in self.state.aircraft.values()):
+                return False
+            self.finished_reason = "all tasks done"
+            self.timeline.add(self.now(), "end", "planner", "all tasks DONE")
+            return True
+        alive_types = {a.spec.type for a in self.state.aircraft.values()
+                       if a.status is not AircraftStatus.DEAD}
+        stuck = [t for t in tasks if t.status is not TaskStatus.DONE
+                 and t.spec.aircraft_type not in alive_types]
+        if stuck and all(t.status is not TaskStatus.ALLOCATED for t in tasks):
+            names = ", ".join(t.name for t in stuck)
+            self.finished_reason = f"no aircraft left able to do {names}"
+            self.timeline.add(self.now(), "end", "planner", self.finished_reason)
+            return True
+        return self._stop.is_set()
+
+    # -- TCAS ---------------------------------------------------------------------------
+    async def _tcas_loop(self) -> None:
+        period = self.mission.tcas.period
+        next_t = self.now()
+        while True:
+            next_t += period
+            await self.clock.sleep_until(next_t)
+            if self.now() - next_t > period:   # fell behind: do not run a burst
+                next_t = self.now()
+            self._tcas_cycle(self.now())
+
+    def _tcas_cycle(self, now: float) -> None:
+        tracks = []
+        for ac in self.state.aircraft.values():
+            v = self.vehicle(ac)
+            if not ac.launched or not v.has_position or not v.airborne:
+                continue
+            tracks.append(Track(ac.spec.sysid, (v.x, v.y, v.alt), (v.vx, v.vy, v.vz),
+                                now - v.position_time, ac.planned_altitude))
+        decision = self.tcas.step(now, tracks)
+        names = {ac.spec.sysid: ac for ac in self.state.aircraft.values()}
+        for a, b, tau in decision.new_ra:
+            self.timeline.add(now, "tcas", f"{names[a].name}/{names[b].name}",
+                              f"resolution advisory, tau {tau:.1f} s")
+        for sysid, ra in decision.advisories.items():
+            ac = names[sysid]
+            if ac.status is AircraftStatus.DEAD or ac.profile is None:
+                continue
+            v = self.vehicle(ac)
+            last = self._commanded_alt.get(sysid)
+            if last is None or abs(last[0] - ra.target_altitude) > 0.5 or last[1] != v.mission_seq:
+                if last is None or abs(last[0] - ra.target_altitude) > 0.5:
+                    self.timeline.add(now, "tcas", ac.name,
+                                      f"{'CLIMB' if ra.sense > 0 else 'DESCEND'} to "
+                                      f"{ra.target_altitude:.0f} m (intruder {names[ra.intruder].name})")
+                    self.advisories.append(AdvisoryRecord(now, sysid, ac.name, ra.sense,
+                                                          ra.target_altitude, names[ra.intruder].name,
+                                                          (v.x, v.y, v.alt)))
+                self._commanded_alt[sysid] = (ra.target_altitude, v.mission_seq)
+                self._spawn(self._send_and_log(ac, ac.profile.change_altitude(sysid, ra.target_altitude)))
+        for sysid in decision.returning:
+            ac = names[sysid]
+            self._commanded_alt.pop(sysid, None)
+            if ac.status is AircraftStatus.DEAD or ac.profile is None:
+                continue
+            self.timeline.add(now, "tcas", ac.name,
+                              f"clear of conflict: back to {ac.planned_altitude:.0f} m")
+            self._spawn(self._send_and_log(ac, ac.profile.change_altitude(sysid, ac.planned_altitude)))

@@ -1,0 +1,63 @@
+"""Phase timing in the paper's terms (initialisation, starting, executing,
+updating): the time the planner spent computing, and the wall time each phase
+took including its MAVLink exchanges (flight time excluded)."""
+from __future__ import annotations
+
+import statistics
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Iterator
+
+PHASES = ("initialisation", "starting", "executing", "updating")
+PAPER_MS = {"initialisation": 120, "starting": 326, "executing": 97, "updating": 305}
+
+
+@dataclass
+class PhaseSample:
+    compute: float = 0.0   # seconds of planner computation
+    wall: float = 0.0      # seconds from the phase's start to its last exchange done
+
+
+@dataclass
+class PhaseClock:
+    samples: dict[str, list[PhaseSample]] = field(default_factory=lambda: {p: [] for p in PHASES})
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[PhaseSample]:
+        sample = PhaseSample()
+        t0 = time.perf_counter()
+        try:
+            yield sample
+        finally:
+            sample.wall = time.perf_counter() - t0
+            self.samples[name].append(sample)
+
+    @staticmethod
+    @contextmanager
+    def computing(sample: PhaseSample) -> Iterator[None]:
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            sample.compute += time.perf_counter() - t0
+
+    def summary(self) -> dict[str, dict[str, float]]:
+        out = {}
+        for name in PHASES:
+            got = self.samples[name]
+            out[name] = {
+                "count": len(got),
+                "compute_ms": statistics.median(s.compute for s in got) * 1e3 if got else float("nan"),
+                "wall_ms": statistics.median(s.wall for s in got) * 1e3 if got else float("nan"),
+                "paper_ms": PAPER_MS[name],
+            }
+        return out
+
+    def table(self) -> str:
+        rows = ["phase            runs  compute ms   wall ms (with MAVLink)   paper ms",
+                "---------------  ----  ----------   ----------------------   --------"]
+        for name, s in self.summary().items():
+            rows.append(f"{name:<15}  {s['count']:>4}  {s['compute_ms']:>10.3f}   "
+                        f"{s['wall_ms']:>22.2f}   {s['paper_ms']:>8}")
+        return "\n".join(rows)

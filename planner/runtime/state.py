@@ -1,0 +1,71 @@
+"""Live state of a run: each aircraft's and task's status, with every
+transition logged to the timeline (the paper's statuses, section II.A)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ..coverage import Lane
+from ..mission.model import AircraftSpec, AircraftStatus, SurveyTask, TaskStatus
+from ..profiles import AutopilotProfile
+from .missions import PlannedMission
+from .timeline import Timeline
+
+
+@dataclass
+class Aircraft:
+    spec: AircraftSpec
+    status: AircraftStatus = AircraftStatus.UNSTARTED
+    task: str | None = None
+    profile: AutopilotProfile | None = None
+    plan: PlannedMission | None = None
+    planned_altitude: float = 0.0
+    launched: bool = False
+    death: tuple[float, float, float] | None = None   # where it died (x, y, alt)
+    death_reason: str = ""
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def idle(self) -> bool:
+        return self.status is AircraftStatus.ALIVE and self.task is None
+
+
+@dataclass
+class Task:
+    spec: SurveyTask
+    status: TaskStatus = TaskStatus.UNALLOCATED
+    aircraft: str | None = None
+    lanes: list[Lane] = field(default_factory=list)
+    next_lane: int = 0            # the first lane not yet flown
+    flown_by: list[str] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+
+@dataclass
+class RunState:
+    aircraft: dict[str, Aircraft]
+    tasks: dict[str, Task]
+    timeline: Timeline
+
+    def set_aircraft(self, now: float, ac: Aircraft, status: AircraftStatus, why: str) -> None:
+        if ac.status is status:
+            return
+        self.timeline.add(now, "status", ac.name, f"{ac.status.value} -> {status.value}: {why}")
+        ac.status = status
+
+    def set_task(self, now: float, task: Task, status: TaskStatus, why: str) -> None:
+        if task.status is status:
+            return
+        self.timeline.add(now, "task", task.name, f"{task.status.value} -> {status.value}: {why}")
+        task.status = status
+
+    def by_sysid(self, sysid: int) -> Aircraft | None:
+        for ac in self.aircraft.values():
+            if ac.spec.sysid == sysid:
+                return ac
+        return None

@@ -1,0 +1,37 @@
+"""The run's timeline: what happened, when (mission seconds), to whom."""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from typing import TextIO
+
+
+@dataclass(frozen=True)
+class Event:
+    time: float
+    kind: str        # launch, status, allocate, tcas, failure, takeover, done, ...
+    subject: str
+    text: str
+
+    def __str__(self) -> str:
+        return f"{self.time:8.1f}s  {self.kind:<9} {self.subject:<8} {self.text}"
+
+
+@dataclass
+class Timeline:
+    echo: TextIO | None = None
+    events: list[Event] = field(default_factory=list)
+
+    def add(self, time: float, kind: str, subject: str, text: str) -> Event:
+        event = Event(time, kind, subject, text)
+        self.events.append(event)
+        if self.echo is not None:
+            print(event, file=self.echo, flush=True)
+        return event
+
+    def of_kind(self, kind: str) -> list[Event]:
+        return [e for e in self.events if e.kind == kind]
+
+
+def stdout_timeline() -> Timeline:
+    return Timeline(echo=sys.stdout)

@@ -1,0 +1,135 @@
+"""The planner's mission upload/download state machines against a scripted
+vehicle, with messages lost and duplicated on the way (no sockets)."""
+from __future__ import annotations
+
+from planner.link.mission_client import (ACK_TIMEOUT, MAX_RETRIES, MissionDownload,
+                                         MissionUpload, TransferResult)
+from planner.link.wire import MAV, MissionItem
+
+VEHICLE = 7
+
+
+def _from_vehicle(msg):
+    """Give a message the header a vehicle's packet would have."""
+    mav = MAV.MAVLink(None, srcSystem=VEHICLE, srcComponent=1)
+    msg.pack(mav)
+    return msg
+
+
+def _items(n: int) -> list[MissionItem]:
+    return [MissionItem(MAV.MAV_CMD_NAV_WAYPOINT, x=int(43e7) + i, y=int(1e7) + i, z=50.0 + i)
+            for i in range(n)]
+
+
+def _request(seq: int, kind: str = "MISSION_REQUEST_INT"):
+    cls = (MAV.MAVLink_mission_request_int_message if kind == "MISSION_REQUEST_INT"
+           else MAV.MAVLink_mission_request_message)
+    return _from_vehicle(cls(255, 190, seq, 0))
+
+
+def _ack(result: int):
+    return _from_vehicle(MAV.MAVLink_mission_ack_message(255, 190, result, 0))
+
+
+def test_upload_sends_each_requested_item_and_succeeds_on_accept():
+    items = _items(3)
+    up = MissionUpload(VEHICLE, 1, items)
+    (count,) = up.start(0.0)
+    assert count.get_type() == "MISSION_COUNT" and count.count == 3
+    sent = []
+    for seq in range(3):
+        (item,) = up.handle(_request(seq, "MISSION_REQUEST" if seq == 1 else "MISSION_REQUEST_INT"), 0.1)
+        assert item.get_type() == "MISSION_ITEM_INT" and item.seq == seq
+        sent.append(MissionItem.from_message(item))
+    assert sent == items
+    assert not up.done
+    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 0.2)
+    assert up.done and up.outcome.result is TransferResult.SUCCESS
+
+
+def test_upload_lost_count_is_resent_and_lost_item_is_resent():
+    up = MissionUpload(VEHICLE, 1, _items(2))
+    up.start(0.0)
+    assert up.tick(ACK_TIMEOUT / 2) == []          # not yet
+    (again,) = up.tick(ACK_TIMEOUT + 0.01)          # MISSION_COUNT was lost
+    assert again.get_type() == "MISSION_COUNT"
+    up.handle(_request(0), 2.0)
+    (resent,) = up.tick(10.0)                       # the vehicle's next request was lost
+    assert resent.get_type() == "MISSION_ITEM_INT" and resent.seq == 0
+    up.handle(_request(1), 10.1)
+    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 10.2)
+    assert up.outcome.ok
+
+
+def test_upload_duplicated_request_answers_again_and_stale_accept_is_ignored():
+    up = MissionUpload(VEHICLE, 1, _items(3))
+    up.start(0.0)
+    first = up.handle(_request(0), 0.1)
+    dup = up.handle(_request(0), 0.1)               # duplicated datagram
+    assert [m.seq for m in first] == [m.seq for m in dup] == [0]
+    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 0.2)   # an old transfer's ACK
+    assert not up.done
+    up.handle(_request(1), 0.3)
+    up.handle(_request(2), 0.4)
+    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 0.5)
+    assert up.outcome.ok
+
+
+def test_upload_error_ack_names_the_item_and_reason():
+    up = MissionUpload(VEHICLE, 1, _items(4))
+    up.start(0.0)
+    up.handle(_request(0), 0.1)
+    up.handle(_request(1), 0.2)
+    up.handle(_ack(MAV.MAV_MISSION_NO_SPACE), 0.3)
+    assert up.outcome.result is TransferResult.REJECTED
+    assert up.outcome.item == 1
+    assert "NO_SPACE" in up.outcome.detail
+
+
+def test_upload_gives_up_after_retries_and_cancels_on_the_vehicle():
+    up = MissionUpload(VEHICLE, 1, _items(2))
+    up.start(0.0)
+    now, out = 0.0, []
+    for _ in range(MAX_RETRIES + 1):
+        now += ACK_TIMEOUT + 0.01
+        out = up.tick(now)
+    assert up.outcome.result is TransferResult.TIMEOUT
+    assert out[0].get_type() == "MISSION_ACK" and out[0].type == MAV.MAV_MISSION_OPERATION_CANCELLED
+
+
+def test_upload_ignores_other_systems():
+    up = MissionUpload(VEHICLE, 1, _items(1))
+    up.start(0.0)
+    other = MAV.MAVLink_mission_request_int_message(255, 190, 0, 0)
+    other.pack(MAV.MAVLink(None, srcSystem=VEHICLE + 1, srcComponent=1))
+    assert up.handle(other, 0.1) == []
+
+
+def _item_msg(item: MissionItem, seq: int):
+    return _from_vehicle(item.to_message(255, 190, seq))
+
+
+def test_download_with_lost_and_duplicated_items():
+    items = _items(3)
+    down = MissionDownload(VEHICLE, 1)
+    (req,) = down.start(0.0)
+    assert req.get_type() == "MISSION_REQUEST_LIST"
+    (r0,) = down.handle(_from_vehicle(MAV.MAVLink_mission_count_message(255, 190, 3, 0)), 0.1)
+    assert r0.seq == 0
+    (r1,) = down.handle(_item_msg(items[0], 0), 0.2)
+    assert r1.seq == 1
+    assert down.handle(_item_msg(items[0], 0), 0.2) == []    # duplicate: ignored
+    (again,) = down.tick(5.0)                                # item 1 lost: ask again
+    assert again.get_type() == "MISSION_REQUEST_INT" and again.seq == 1
+    down.handle(_item_msg(items[1], 1), 5.1)
+    (ack,) = down.handle(_item_msg(items[2], 2), 5.2)
+    assert ack.get_type() == "MISSION_ACK" and ack.type == MAV.MAV_MISSION_ACCEPTED
+    assert down.outcome.ok and list(down.outcome.items) == items
+
+
+def test_download_of_empty_mission():
+    down = MissionDownload(VEHICLE, 1)
+    down.start(0.0)
+    (ack,) = down.handle(_from_vehicle(MAV.MAVLink_mission_count_message(255, 190, 0, 0)), 0.1)
+    assert ack.get_type() == "MISSION_ACK"
+    assert down.outcome.ok and down.outcome.items == ()
