@@ -1,0 +1,75 @@
+"""UDP link: one socket per (vehicle, destination), MAVLink 2 framing on send, one
+parser per peer address, and learned peers (whoever sent us a valid MAVLink
+datagram recently also gets everything we send)."""
+from __future__ import annotations
+
+import asyncio
+from typing import Callable
+
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+PEER_TTL_WALL = 10.0   # wall seconds a silent peer stays subscribed
+
+
+class Link(asyncio.DatagramProtocol):
+    def __init__(self, name: str, sysid: int, dest: tuple[str, int] | None,
+                 on_message: Callable[[object, "Link"], None], wall: Callable[[], float]) -> None:
+        self.name, self.sysid, self.dest = name, sysid, dest
+        self.on_message = on_message
+        self.wall = wall
+        self.mav = mav.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        self.peers: dict[tuple, list] = {}     # addr -> [parser, last_seen_wall]
+        self.transport: asyncio.DatagramTransport | None = None
+        self.local: tuple | None = None
+
+    def connection_made(self, transport) -> None:
+        self.transport = transport
+        self.local = transport.get_extra_info("sockname")
+
+    def datagram_received(self, data: bytes, addr) -> None:
+        entry = self.peers.get(addr)
+        if entry is None:
+            parser = mav.MAVLink(None)
+            parser.robust_parsing = True
+            entry = [parser, None]
+        try:
+            msgs = entry[0].parse_buffer(data) or []
+        except Exception:
+            return
+        valid = [m for m in msgs if m.get_type() != "BAD_DATA"]
+        if not valid:
+            return
+        entry[1] = self.wall()
+        self.peers[addr] = entry
+        for m in valid:
+            self.on_message(m, self)
+
+    def error_received(self, exc) -> None:   # ICMP port unreachable etc.: nobody listening yet
+        pass
+
+    def targets(self) -> set:
+        now = self.wall()
+        out = {self.dest} if self.dest else set()
+        for addr, (_, seen) in list(self.peers.items()):
+            if seen is not None and now - seen <= PEER_TTL_WALL:
+                out.add(addr)
+            elif seen is not None:
+                del self.peers[addr]
+        return out
+
+    def send(self, msgs: list) -> None:
+        if not msgs or self.transport is None:
+            return
+        tg = self.targets()
+        for m in msgs:
+            buf = m.pack(self.mav)
+            self.mav.seq = (self.mav.seq + 1) % 256
+            for t in tg:
+                try:
+                    self.transport.sendto(buf, t)
+                except OSError:
+                    pass
+
+    def describe(self) -> str:
+        loc = f"{self.local[0]}:{self.local[1]}" if self.local else "?"
+        return f"{self.name}={loc}->{self.dest[0]}:{self.dest[1]}" if self.dest else f"{self.name}={loc}"

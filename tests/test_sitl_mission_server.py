@@ -1,0 +1,130 @@
+"""MissionServer state machine: upload/download with loss, duplicates, reordering,
+a competing GCS and silence; no sockets."""
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from sitl.mavlink.mission_server import (ACCEPTED, CANCELLED, DENIED, UNSUPPORTED, MissionServer)
+from sitl.mission_item import MissionItem
+from sitl.testing import FakeGCS, mission_items
+
+HOME = MissionItem(0, 0, 16, x=435645000, y=14790000, z=150.0)
+
+
+def _items(n, alt=50.0):
+    return mission_items(1, (43.5645, 1.479, 150), [(16, 43.57 + i * 1e-3, 1.48, alt, (0, 0, 0, 0)) for i in range(n)])
+
+
+def _server():
+    return MissionServer(1, lambda: HOME)
+
+
+def _types(out):
+    return [m.get_type() for m in out]
+
+
+def _upload(srv, g, items, t=0.0):
+    out = srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, len(items), 0)), t)
+    for it in items:
+        out = srv.handle(g.wire(it), t)
+    return out
+
+
+def test_upload_then_download_roundtrip():
+    srv, g = _server(), FakeGCS()
+    items = _items(3)
+    out = srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 4, 0)), 0.0)
+    assert _types(out) == ["MISSION_REQUEST_INT"] and out[0].seq == 0
+    assert (out[0].target_system, out[0].target_component) == (255, 190)
+    for i, it in enumerate(items):
+        out = srv.handle(g.wire(it), 0.1)
+        if i < 3:
+            assert out[0].get_type() == "MISSION_REQUEST_INT" and out[0].seq == i + 1
+    assert _types(out) == ["MISSION_ACK"] and out[0].type == ACCEPTED
+    assert srv.count == 4 and srv.version == 1
+    out = srv.handle(g.wire(mav.MAVLink_mission_request_list_message(1, 1, 0)), 1.0)
+    assert out[0].get_type() == "MISSION_COUNT" and out[0].count == 4
+    got = srv.handle(g.wire(mav.MAVLink_mission_request_int_message(1, 1, 0, 0)), 1.0)[0]
+    assert got.get_type() == "MISSION_ITEM_INT" and got.x == HOME.x and got.z == 150.0   # seq 0 = home
+    got = srv.handle(g.wire(mav.MAVLink_mission_request_message(1, 1, 2, 0)), 1.0)[0]  # deprecated request
+    assert got.get_type() == "MISSION_ITEM_INT" and got.seq == 2 and got.x == items[2].x
+
+
+def test_lost_item_is_rerequested_after_1s():
+    srv, g = _server(), FakeGCS()
+    items = _items(2)
+    srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 3, 0)), 0.0)
+    srv.handle(g.wire(items[0]), 0.1)           # seq 1 requested next; its answer is "lost"
+    assert srv.tick(0.5) == []
+    out = srv.tick(1.2)
+    assert _types(out) == ["MISSION_REQUEST_INT"] and out[0].seq == 1
+    for it in items[1:]:
+        out = srv.handle(g.wire(it), 1.3)
+    assert out[0].type == ACCEPTED
+
+
+def test_duplicate_and_out_of_sequence_items_rerequest_expected():
+    srv, g = _server(), FakeGCS()
+    items = _items(3)
+    srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 4, 0)), 0.0)
+    srv.handle(g.wire(items[0]), 0.0)
+    srv.handle(g.wire(items[1]), 0.0)
+    out = srv.handle(g.wire(items[1]), 0.0)     # duplicate
+    assert out[0].get_type() == "MISSION_REQUEST_INT" and out[0].seq == 2
+    out = srv.handle(g.wire(items[3]), 0.0)     # out of sequence: dropped
+    assert out[0].seq == 2
+    srv.handle(g.wire(items[2]), 0.0)
+    out = srv.handle(g.wire(items[3]), 0.0)
+    assert out[0].type == ACCEPTED and srv.count == 4
+    out = srv.handle(g.wire(items[3]), 0.1)     # duplicate of the last item: ACK again
+    assert out[0].get_type() == "MISSION_ACK" and out[0].type == ACCEPTED
+
+
+def test_second_gcs_denied_mid_transfer():
+    srv, g1, g2 = _server(), FakeGCS(255, 190), FakeGCS(246, 1)
+    srv.handle(g1.wire(mav.MAVLink_mission_count_message(1, 1, 3, 0)), 0.0)
+    out = srv.handle(g2.wire(mav.MAVLink_mission_count_message(1, 1, 5, 0)), 0.1)
+    assert out[0].get_type() == "MISSION_ACK" and out[0].type == DENIED
+    assert (out[0].target_system, out[0].target_component) == (246, 1)
+    items = _items(2)
+    for it in items:
+        out = srv.handle(g1.wire(it), 0.2)
+    assert out[0].type == ACCEPTED
+
+
+def test_silence_cancels_and_keeps_old_mission():
+    srv, g = _server(), FakeGCS()
+    _upload(srv, g, _items(3))
+    old = srv.items
+    srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 6, 0)), 10.0)
+    srv.handle(g.wire(_items(5, alt=99)[0]), 10.1)
+    out = []
+    t = 10.1
+    while not any(m.get_type() == "MISSION_ACK" for m in out) and t < 30:
+        t += 0.25
+        out = srv.tick(t)
+    assert out[0].type == CANCELLED and 18.0 <= t <= 18.5
+    assert srv.items == old and srv.count == 4
+
+
+def test_repeated_count_restarts_and_clear_and_types():
+    srv, g = _server(), FakeGCS()
+    srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 4, 0)), 0.0)
+    srv.handle(g.wire(_items(3)[0]), 0.0)
+    out = srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 2, 0)), 0.1)
+    assert out[0].seq == 0
+    out = _upload(srv, g, _items(1))
+    assert out[0].type == ACCEPTED and srv.count == 2
+    out = srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 3, 1)), 0.0)   # fence
+    assert out[0].type == UNSUPPORTED and out[0].mission_type == 1
+    out = srv.handle(g.wire(mav.MAVLink_mission_clear_all_message(1, 1, 0)), 0.0)
+    assert out[0].type == ACCEPTED and srv.count == 1
+
+
+def test_other_targets_ignored_and_mission_item_float_accepted():
+    srv, g = _server(), FakeGCS()
+    assert srv.handle(g.wire(mav.MAVLink_mission_count_message(7, 1, 3, 0)), 0.0) == []
+    assert srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 50, 3, 0)), 0.0) == []
+    srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 2, 0)), 0.0)
+    srv.handle(g.wire(mav.MAVLink_mission_item_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 43.5, 1.4, 150, 0)), 0)
+    out = srv.handle(g.wire(mav.MAVLink_mission_item_message(1, 1, 1, 3, 16, 0, 1, 0, 0, 0, 0, 43.51, 1.41, 40, 0)), 0)
+    assert out[0].type == ACCEPTED
+    assert abs(srv.items[1].x - 435100000) < 50 and srv.items[1].z == 40   # float32 on the wire
