@@ -4,7 +4,10 @@
   sections IV and V): three fixed-wing aircraft, two surveillance sections
   S1-S2 and S2-S3, one standby point each, landing through AF and TD.
   Red and yellow wait nearer the zones than blue, so they get the two tasks
-  and blue is the backup that replaces red when red dies.
+  and blue is the backup that replaces red when red dies. Yellow's climb-out
+  towards STDBY2 crosses red's standby circle, so the planner's TCAS has a
+  conflict to resolve during initialisation, as in the paper's Figure 5
+  (red climbs, yellow descends).
   Local metres, x east, y north, alt relative to HOME. Format: docs/mission-format.md
 -->
 <mission name="paper">
@@ -16,12 +19,12 @@
 
   <waypoints>
     <waypoint name="HOME"   x="0"    y="0"    alt="0"/>
-    <waypoint name="STDBY1" x="-200" y="120"  alt="80"/>
-    <waypoint name="STDBY2" x="200"  y="120"  alt="80"/>
+    <waypoint name="STDBY1" x="0"    y="200"  alt="80"/>
+    <waypoint name="STDBY2" x="150"  y="330"  alt="80"/>
     <waypoint name="STDBY3" x="0"    y="-300" alt="80"/>
-    <waypoint name="S1"     x="-320" y="300"  alt="80"/>
-    <waypoint name="S2"     x="0"    y="700"  alt="80"/>
-    <waypoint name="S3"     x="320"  y="300"  alt="80"/>
+    <waypoint name="S1"     x="-320" y="400"  alt="80"/>
+    <waypoint name="S2"     x="0"    y="800"  alt="80"/>
+    <waypoint name="S3"     x="320"  y="400"  alt="80"/>
     <waypoint name="AF"     x="-400" y="0"    alt="40"/>
     <waypoint name="TD"     x="-100" y="0"    alt="0"/>
   </waypoints>

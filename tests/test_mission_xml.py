@@ -37,9 +37,9 @@ def test_paper_mission_contents():
     assert m.name == "paper"
     assert (m.home.lat, m.home.lon, m.home.alt) == (43.46223, 1.27289, 185.0)
     expected_wps = {
-        "HOME": (0, 0, 0), "STDBY1": (-200, 120, 80), "STDBY2": (200, 120, 80),
-        "STDBY3": (0, -300, 80), "S1": (-320, 300, 80), "S2": (0, 700, 80),
-        "S3": (320, 300, 80), "AF": (-400, 0, 40), "TD": (-100, 0, 0),
+        "HOME": (0, 0, 0), "STDBY1": (0, 200, 80), "STDBY2": (150, 330, 80),
+        "STDBY3": (0, -300, 80), "S1": (-320, 400, 80), "S2": (0, 800, 80),
+        "S3": (320, 400, 80), "AF": (-400, 0, 40), "TD": (-100, 0, 0),
     }
     assert list(m.waypoints) == list(expected_wps)  # file order kept
     for name, xyz in expected_wps.items():
@@ -61,7 +61,7 @@ def test_paper_mission_contents():
 
 def test_paper_red_and_yellow_wait_nearer_the_zones_than_blue():
     m = load_mission(PAPER)
-    zone_centres = [(-160.0, 500.0), (160.0, 500.0)]  # S1-S2 and S2-S3 by hand
+    zone_centres = [(-160.0, 600.0), (160.0, 600.0)]  # S1-S2 and S2-S3 by hand
 
     def nearest(a):
         wp = m.waypoint(a.standby)

@@ -31,6 +31,8 @@ class VehicleState:
     landed_state: int = MAV.MAV_LANDED_STATE_UNDEFINED
     mission_seq: int = -1
     reached: list[int] = field(default_factory=list)
+    alert: str = ""              # the last STATUSTEXT of severity CRITICAL or worse
+    alert_time: float = -1.0
 
     @property
     def armed(self) -> bool:
@@ -98,8 +100,10 @@ class FleetTelemetry:
             s.mission_seq = msg.seq
         elif kind == "MISSION_ITEM_REACHED":
             s.reached.append(msg.seq)
-        else:
-            if kind != "STATUSTEXT" and kind != "COMMAND_ACK":
-                return
+        elif kind == "STATUSTEXT":
+            if msg.severity <= MAV.MAV_SEVERITY_CRITICAL:
+                s.alert, s.alert_time = msg.text, now
+        elif kind != "COMMAND_ACK":
+            return
         for listener in self.listeners:
             listener(s, msg)

@@ -262,6 +262,8 @@ class MissionController:
             elif ac.status is not AircraftStatus.UNSTARTED and v.has_position and not v.airborne:
                 reason = "landed away from the mission"
             if reason:
+                if v.alert and now - v.alert_time < 10.0:
+                    reason += f" ({v.alert})"
                 self._declare_dead(now, ac, reason)
 
     def _declare_dead(self, now: float, ac: Aircraft, reason: str) -> None:
@@ -339,24 +341,28 @@ class MissionController:
         radius = turn_radius(speed, BANK_LIMIT_DEG)
         task.lanes = survey_lanes(c1.xy, c2.xy, task.spec.spacing, radius, start_near=near)
 
+    def _entry(self, task: Task) -> tuple[float, float]:
+        """Where an aircraft must fly to work on the task: the start of the
+        first lane not flown, or the zone's centre before lanes are laid."""
+        if task.lanes:
+            return task.lanes[task.next_lane].start
+        a, b = self.mission.waypoint(task.spec.corner1), self.mission.waypoint(task.spec.corner2)
+        return ((a.x + b.x) / 2, (a.y + b.y) / 2)
+
     def _decide(self, now: float) -> list[tuple[Aircraft, Task, str]]:
         """Algorithm 1: each unallocated task to the idle aircraft of least cost."""
         idle = [a for a in self.state.aircraft.values() if a.idle]
-        open_tasks = [t for t in self.state.tasks.values() if t.status is TaskStatus.UNALLOCATED]
-        # Lanes are laid from the corner nearest the fleet's idle aircraft.
-        for t in open_tasks:
-            if not t.lanes and idle:
-                cx = sum(self.vehicle(a).x for a in idle) / len(idle)
-                cy = sum(self.vehicle(a).y for a in idle) / len(idle)
-                best = min(idle, key=lambda a: math.hypot(self.vehicle(a).x - cx, self.vehicle(a).y - cy))
-                self._lanes(t, (self.vehicle(best).x, self.vehicle(best).y), best.spec.cruise_speed)
+        open_tasks = [t for t in self.state.tasks.values()
+                      if t.status is TaskStatus.UNALLOCATED and (not t.lanes or t.next_lane < len(t.lanes))]
         candidates = [Candidate(a.name, (self.vehicle(a).x, self.vehicle(a).y), a.spec.cruise_speed,
                                 a.spec.type) for a in idle]
-        jobs = [Job(t.name, t.lanes[t.next_lane].start, t.spec.priority, t.spec.aircraft_type)
-                for t in open_tasks if t.next_lane < len(t.lanes)]
+        jobs = [Job(t.name, self._entry(t), t.spec.priority, t.spec.aircraft_type) for t in open_tasks]
         decisions = []
         for a in allocate(candidates, jobs, self.mission.priority_weight):
-            decisions.append((self.state.aircraft[a.aircraft], self.state.tasks[a.task], a.reason))
+            ac, task = self.state.aircraft[a.aircraft], self.state.tasks[a.task]
+            # A fresh zone is swept from the corner nearest the aircraft given it.
+            self._lanes(task, (self.vehicle(ac).x, self.vehicle(ac).y), ac.spec.cruise_speed)
+            decisions.append((ac, task, a.reason))
         return decisions
 
     async def _allocate(self, now: float, phase: str) -> None:
