@@ -25,8 +25,13 @@ class MapData:
     advisories: list[tuple[float, str, int, float, float, float]]   # (t, name, sense, x, y, alt)
 
 
+# Pure yellow vanishes on white paper: draw it a shade darker.
+_ON_WHITE = {"yellow": "#e6b800", "white": "#999999"}
+
+
 def _color(mission: Mission, name: str) -> str:
-    return mission.aircraft_named(name).color
+    color = mission.aircraft_named(name).color
+    return _ON_WHITE.get(color, color)
 
 
 def draw(data: MapData, path: Path | str) -> Path:

@@ -91,6 +91,7 @@ class MissionController:
         self._replan_needed = False
         self._death_pending: list[str] = []
         self._stop = asyncio.Event()
+        self._flying: dict[str, tuple[int, bool]] = {}   # name -> (landed state, armed)
         self.finished_reason = ""
 
     # -- helpers -------------------------------------------------------------
@@ -303,7 +304,18 @@ class MissionController:
             with self.phases.phase("executing") as sample, PhaseClock.computing(sample):
                 self._lane_progress(ac, msg.seq)
         elif kind == "STATUSTEXT":
-            self.timeline.add(self.now(), "vehicle", ac.name, msg.text)
+            # Warnings and worse go in the timeline; chatter stays in the tlog.
+            if msg.severity <= MAV.MAV_SEVERITY_WARNING:
+                self.timeline.add(self.now(), "vehicle", ac.name, msg.text)
+        elif kind in ("EXTENDED_SYS_STATE", "HEARTBEAT"):
+            flying = (v.landed_state, v.armed)
+            if ac.launched and self._flying.get(ac.name, flying) != flying:
+                landed = MAV.enums["MAV_LANDED_STATE"][v.landed_state].name.removeprefix(
+                    "MAV_LANDED_STATE_")
+                self.timeline.add(self.now(), "vehicle", ac.name,
+                                  f"{landed.lower().replace('_', ' ')}, "
+                                  f"{'armed' if v.armed else 'disarmed'}")
+            self._flying[ac.name] = flying
 
     def _lane_progress(self, ac: Aircraft, seq: int) -> None:
         assert ac.plan is not None and ac.task is not None
