@@ -42,8 +42,8 @@ def draw(data: MapData, path: Path | str) -> Path:
         x0, y0 = min(a.x, b.x), min(a.y, b.y)
         ax.add_patch(Rectangle((x0, y0), abs(a.x - b.x), abs(a.y - b.y), facecolor="#9ecae1",
                                alpha=0.25, edgecolor="#3182bd", lw=1.5))
-        ax.text(x0 + abs(a.x - b.x) / 2, y0 + abs(a.y - b.y) / 2, task.name, ha="center",
-                va="center", fontsize=11, color="#08519c", alpha=0.8)
+        ax.text(x0 + abs(a.x - b.x) / 2, y0 + abs(a.y - b.y) - 8, task.name, ha="center",
+                va="top", fontsize=11, color="#08519c", alpha=0.8)
         for lane in data.lanes.get(task.name, []):
             ax.plot([lane.start[0], lane.end[0]], [lane.start[1], lane.end[1]], ls=":",
                     color="#3182bd", lw=0.8)
