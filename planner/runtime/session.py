@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import json
 import sys
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -47,10 +48,21 @@ def parse_event(text: str) -> OperatorEvent:
 
 
 async def _prompt(controller: MissionController) -> None:
-    """Operator console on stdin: kill NAME, status, quit."""
+    """Operator console on stdin: kill NAME, status, quit.
+
+    stdin is read by a daemon thread (a blocking readline in the default
+    executor would keep the process alive after the run ends)."""
     loop = asyncio.get_running_loop()
+    lines: asyncio.Queue[str] = asyncio.Queue()
+
+    def read() -> None:
+        for line in sys.stdin:
+            loop.call_soon_threadsafe(lines.put_nowait, line)
+        loop.call_soon_threadsafe(lines.put_nowait, "")
+
+    threading.Thread(target=read, name="operator-console", daemon=True).start()
     while True:
-        line = await loop.run_in_executor(None, sys.stdin.readline)
+        line = await lines.get()
         if not line:
             return
         words = line.split()
