@@ -12,6 +12,8 @@ STAMP=.venv/.mavcoop-installed
 if [ ! -f "$STAMP" ] || [ pyproject.toml -nt "$STAMP" ]; then
     echo "bootstrap: installing mavcoop and its dependencies into .venv"
     .venv/bin/python -m pip install -q --disable-pip-version-check -e ".[test]"
+    echo "bootstrap: installing MAVProxy (without its map/camera dependencies, see pyproject.toml)"
+    .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps "MAVProxy==1.8.75"
     touch "$STAMP"
 else
     echo "bootstrap: .venv is up to date"

@@ -29,7 +29,7 @@ pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="mavproxy.py not instal
 
 LINE = re.compile(r"^(\d+) (\d+) (-?[\d.]+) (-?[\d.]+) (-?[\d.]+) p1=(-?[\d.]+) p2=(-?[\d.]+) p3=(-?[\d.]+) "
                   r"p4=(-?[\d.]+) cur=(\d) auto=(\d)\s*$", re.M)
-MODULES = "wp,param,mode,cmdlong,misc,link,log"   # no console/map: nothing that needs a display
+MODULES = "wp,param,mode,cmdlong,misc,link,log,arm"   # no console/map: nothing that needs a display
 
 
 def spawn_mavproxy(port: int, workdir: Path):
@@ -92,5 +92,35 @@ def test_mavproxy_wp_load_and_list(processes, tmp_path, vehicle):
             assert round(float(lon) * 1e7) == int(wlon * 1e7), row
             assert float(alt) == pytest.approx(walt, abs=1e-4), row
         assert (tmp_path / "way.txt").exists()
+    finally:
+        stop(mp)
+
+
+def test_mavproxy_flies_the_file_on_a_plane(processes, tmp_path):
+    """`wp load`, `arm throttle`, `mode AUTO`: MAVProxy's mode names and arm command are accepted and the
+    plane flies the file through to its final NAV_LOITER_UNLIM (STATUSTEXTs shown by MAVProxy as "AP: ...")."""
+    mission = tmp_path / "mission.txt"
+    write_wpl(mission)
+    port = free_udp_port()
+    mp = spawn_mavproxy(port, tmp_path)
+    try:
+        proc = processes.start("-m", "sitl", "--vehicle", "fixedwing", "--home", ",".join(map(str, HOME)),
+                               "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0", "--speedup", str(SPEEDUP))
+        assert "sysid=1" in proc.stdout.readline()
+        mp.expect(r"Detected vehicle 1:1 on link 0")
+        mp.expect(r"Received \d+ parameters")
+        mp.sendline(f"wp load {mission}")
+        mp.expect(r"Got MISSION_ACK: TYPE_MISSION: ACCEPTED")
+        mp.sendline("arm throttle")
+        mp.expect(r"Got COMMAND_ACK: COMPONENT_ARM_DISARM: ACCEPTED")
+        mp.expect(r"ARMED")
+        mp.sendline("mode AUTO")
+        mp.expect(r"Got COMMAND_ACK: DO_SET_MODE: ACCEPTED")
+        mp.expect(r"AP: Mission: 1 Takeoff")
+        mp.expect(r"AUTO> ")                                   # MAVProxy's prompt follows the heartbeat mode
+        mp.expect(r"AP: Takeoff complete", timeout=30)
+        for seq in (2, 3, 4):
+            mp.expect(rf"AP: Reached waypoint #{seq}", timeout=30)
+        mp.expect(r"AP: Mission: 5 LoitUnlim", timeout=30)
     finally:
         stop(mp)
