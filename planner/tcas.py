@@ -131,7 +131,7 @@ class Tcas:
         # Senses: an aircraft flies one sense per cycle. Established RAs keep
         # theirs (no reversals); new pairs, most urgent first, complement them.
         sense: dict[int, int] = {}
-        for key, pair in keep.items():
+        for pair in keep.values():
             if pair.threat is Threat.RA:
                 for sid, sn in pair.senses.items():
                     sense.setdefault(sid, sn)

@@ -15,16 +15,17 @@ from ..allocation import Candidate, Job, allocate
 from ..clock import MissionClock
 from ..coverage import survey_lanes, turn_radius
 from ..errors import MavcoopError
+from ..geo import GeoOrigin
 from ..link.command_client import CommandOutcome, CommandTransaction
 from ..link.hub import Hub
 from ..link.mission_client import MissionUpload, TransferOutcome
 from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import AUTOPILOT_COMPID, MAV
-from ..mission.model import AircraftStatus, AircraftType, Mission, TaskStatus
+from ..mission.model import AircraftStatus, Mission, TaskStatus
 from ..profiles import UnsupportedAutopilot, profile_for
 from ..tcas import Tcas, Track
 from .missions import MissionBuilder, PlannedMission
-from .phases import PhaseClock, PhaseSample
+from .phases import PhaseClock
 from .state import Aircraft, RunState, Task
 from .timeline import Timeline
 
@@ -70,7 +71,6 @@ class MissionController:
         self.clock = clock
         self.timeline = timeline
         self.options = options or RunOptions()
-        from ..geo import GeoOrigin
         self.origin = GeoOrigin(mission.home.lat, mission.home.lon, mission.home.alt)
         self.telemetry = FleetTelemetry(self.origin, clock.now)
         hub.subscribe(self.telemetry.on_message)
@@ -107,7 +107,7 @@ class MissionController:
         task.add_done_callback(self._background.discard)
         return task
 
-    async def command(self, txn: CommandTransaction, sample: PhaseSample | None = None) -> CommandOutcome:
+    async def command(self, txn: CommandTransaction) -> CommandOutcome:
         outcome: CommandOutcome = await self.hub.run(txn)
         return outcome
 
@@ -234,8 +234,9 @@ class MissionController:
         ac = self.state.aircraft.get(name)
         if ac is None:
             return f"no aircraft named {name!r}"
+        if ac.profile is None:
+            return f"{name} (sysid {ac.spec.sysid}) is not connected yet"
         if action == "kill":
-            assert ac.profile is not None
             self.timeline.add(self.now(), "operator", name,
                               "Kill AC: MAV_CMD_INJECT_FAILURE (battery off) sent")
             self._spawn(self._send_and_log(ac, ac.profile.inject_battery_failure(ac.spec.sysid)))
