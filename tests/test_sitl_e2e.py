@@ -39,6 +39,9 @@ class Sitl:
         self.port = free_udp_port()
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{self.port}", source_system=255,
                                                source_component=190, dialect="ardupilotmega")
+        # The fleet at 25x sends thousands of datagrams a second: a default
+        # receive buffer overflows while the test is busy and drops ACKs.
+        self.conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         cmd = [sys.executable, "-m", "sitl", "--home", ",".join(map(str, HOME)), "--gcs",
                f"udp:127.0.0.1:{self.port}", "--api-port-base", "0", "--speedup", str(SPEEDUP)] + args
         self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -68,9 +71,16 @@ class Sitl:
         raise AssertionError(f"no {typ} from {sysid} matching within {timeout}s")
 
     def command(self, sysid, command, *p, timeout=3.0):
+        """Send a COMMAND_LONG and return the ACK's result, resending with an
+        incremented confirmation as a GCS does when the ACK does not come."""
         p = list(p) + [0.0] * (7 - len(p))
-        self.send(sysid, mav.MAVLink_command_long_message(sysid, 1, command, 0, *p))
-        return self.wait("COMMAND_ACK", sysid, lambda m: m.command == command, timeout).result
+        for confirmation in range(3):
+            self.send(sysid, mav.MAVLink_command_long_message(sysid, 1, command, confirmation, *p))
+            try:
+                return self.wait("COMMAND_ACK", sysid, lambda m: m.command == command, timeout).result
+            except AssertionError:
+                continue
+        raise AssertionError(f"no COMMAND_ACK for {command} from {sysid} after 3 tries")
 
     def upload(self, sysid, items):
         self.send(sysid, mav.MAVLink_mission_count_message(sysid, 1, len(items), 0))

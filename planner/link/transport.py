@@ -16,6 +16,7 @@ from typing import Callable, Protocol
 from ..errors import MavcoopError
 
 Address = tuple[str, int]
+RECEIVE_BUFFER = 4 << 20   # bytes (the kernel caps it at net.core.rmem_max)
 Receiver = Callable[["Transport", bytes, Address], None]
 
 
@@ -97,6 +98,11 @@ class UdpTransport:
                     family=socket.AF_INET)
         except OSError as exc:
             raise ConnectionStringError(f"connection {ep}: {exc.strerror or exc}") from None
+        sock = self._transport.get_extra_info("socket")
+        if sock is not None:
+            # A whole fleet's telemetry arrives on this one socket: give the
+            # kernel room to hold a burst while the event loop is busy.
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER)
         return self
 
     @property
