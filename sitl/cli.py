@@ -12,8 +12,9 @@ import numpy as np
 from .clock import SimClock
 from .fleet import Fault, Fleet, run
 from .geo import Geo
-from .mavlink.endpoint import Link
+from .mavlink.endpoint import Link, send_all
 
+AUTOPILOTS = ("ardupilot", "px4")
 KINDS = {"fixedwing": "fixedwing", "plane": "fixedwing", "multirotor": "multirotor", "copter": "multirotor",
          "quad": "multirotor"}
 
@@ -29,10 +30,13 @@ class _AddVehicles(argparse.Action):
     def __call__(self, parser, ns, values, option_string=None):
         lst = list(getattr(ns, "vehicles", None) or [])
         if option_string == "--vehicle":
-            kind = KINDS.get(values.lower())
+            name, _, family = values.lower().partition(":")     # KIND[:ardupilot|px4]
+            kind = KINDS.get(name)
+            if family not in AUTOPILOTS + ("",):
+                parser.error(f"unknown autopilot {family!r} in --vehicle {values!r} (ardupilot or px4)")
             if kind is None:
                 parser.error(f"unknown vehicle type {values!r} (fixedwing or multirotor)")
-            lst.append(kind)
+            lst.append(f"{kind}:{family}" if family else kind)
         else:
             try:
                 n = int(values)
@@ -63,6 +67,18 @@ def _fault(s: str) -> Fault:
         raise ValueError(f"bad --fault {s!r}") from None
 
 
+def _wind(s: str | None) -> tuple[float, float]:
+    if s is None:
+        return (0.0, 0.0)
+    try:
+        speed, dirn = (float(x) for x in s.split(","))
+    except ValueError:
+        raise ValueError(f"--wind must be SPEED,DIRECTION (m/s, degrees from), got {s!r}") from None
+    if not 0 <= speed <= 30:
+        raise ValueError("--wind speed must be within 0..30 m/s")
+    return (speed, dirn % 360.0)
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = _Parser(prog="sitl", description="N simulated ArduPilot-like vehicles speaking MAVLink 2 over UDP")
     ap.add_argument("--home", default="43.5645,1.4790,150", help="LAT,LON,ALT (AMSL m) of the fleet origin")
@@ -77,7 +93,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--bind", default="127.0.0.1", help="local address of the vehicle sockets")
     ap.add_argument("--seed", type=int, default=0, help="random seed (initial heading jitter)")
     ap.add_argument("--spacing", type=float, default=5.0, help="metres east between parked vehicles")
+    ap.add_argument("--autopilot", choices=AUTOPILOTS, default="ardupilot",
+                    help="what every vehicle presents itself as (per vehicle: --vehicle multirotor:px4)")
     ap.add_argument("--fault", action="append", default=[], help="TIME:SYSID:battery|battery-clear|link[:S]|link-clear")
+    ap.add_argument("--wind", default=None, metavar="SPEED,DIR",
+                    help="constant wind: m/s, degrees it blows FROM (e.g. 8,270 = westerly)")
     ns = ap.parse_args(argv)
     if not ns.vehicles:
         ap.error("no vehicles: use --vehicle fixedwing|multirotor or --fixedwing N / --multirotor N")
@@ -98,6 +118,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         ns.gcs_addr = None if ns.gcs == "none" else _udp(ns.gcs, "--gcs")
         ns.out_addrs = [_udp(o, "--out") for o in ns.out]
         ns.faults = [_fault(f) for f in ns.fault]
+        # vehicles without their own ":family" take --autopilot; plain names mean ArduPilot
+        ns.vehicles = [k if ":" in k else f"{k}:{ns.autopilot}" for k in ns.vehicles]
+        ns.vehicles = [k.removesuffix(":ardupilot") for k in ns.vehicles]
+        ns.wind_t = _wind(ns.wind)
     except ValueError as e:
         ap.error(str(e))
     return ns
@@ -112,6 +136,9 @@ async def _amain(ns: argparse.Namespace) -> int:
         fleet.fw = type(fleet.fw)(**{**fleet.fw.__dict__,
                                      "heading": rng.uniform(-0.05, 0.05, len(fleet.planes)) % (2 * np.pi)})
     fleet.faults = list(ns.faults)
+    if ns.wind_t[0] > 0:
+        from .autopilot.nav import wind_vector
+        fleet.wind = wind_vector(*ns.wind_t)
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):     # before the startup lines: callers signal after reading them
@@ -130,8 +157,7 @@ async def _amain(ns: argparse.Namespace) -> int:
         def on_message(m, link, v=v):
             out = v.handle(m, fleet.t)
             if out:
-                for ln in links[v.sysid]:
-                    ln.send(out)
+                send_all(links[v.sysid], out)
 
         lst = []
         for name, d in dests:
@@ -139,7 +165,9 @@ async def _amain(ns: argparse.Namespace) -> int:
                 lambda name=name, d=d: Link(name, v.sysid, d, on_message, clock.wall), local_addr=(ns.bind, 0))
             lst.append(proto)
         links[v.sysid] = lst
-        print(f"sitl: sysid={v.sysid} type={v.kind} " + " ".join(l.describe() for l in lst), flush=True)
+        fam = getattr(v, "autopilot_family", "ardupilot")
+        print(f"sitl: sysid={v.sysid} type={v.kind} " + " ".join(l.describe() for l in lst)
+              + (f" autopilot={fam}" if fam != "ardupilot" else ""), flush=True)
     try:
         await run(fleet, links, clock, stop)
     finally:

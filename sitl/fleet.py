@@ -12,9 +12,12 @@ import numpy as np
 from .autopilot import nav
 from .autopilot.autopilot import Kin
 from .clock import SimClock
+from . import scalar as S
 from .geo import Geo
+from .mavlink.endpoint import send_all
 from .physics import fixedwing as fw
 from .physics import multirotor as mr
+from .px4_vehicle import make_vehicle
 from .vehicle import Vehicle
 
 MAX_SUBSTEP = 0.05
@@ -35,7 +38,8 @@ class Fleet:
                  unix_usec=lambda t: int(t * 1e6)) -> None:
         self.geo = geo
         self.t = 0.0
-        self.vehicles = [Vehicle(sysid_base + i, k, geo, (i * spacing, 0.0), unix_usec) for i, k in enumerate(kinds)]
+        self.vehicles: list[Vehicle] = [make_vehicle(sysid_base + i, k, geo, (i * spacing, 0.0), unix_usec)
+                                        for i, k in enumerate(kinds)]   # kind may end in ":px4"
         self.planes = [v for v in self.vehicles if v.is_plane]
         self.copters = [v for v in self.vehicles if not v.is_plane]
         self.fw = fw.FWState.on_ground([v.ap.kin.x for v in self.planes], [v.ap.kin.y for v in self.planes])
@@ -43,7 +47,35 @@ class Fleet:
         self._pver: tuple = ()
         self.faults: list[Fault] = []
         self._batt_dt = 0.0
+        self.wind: tuple[float, float] = (0.0, 0.0)   # east, north m/s (--wind); numpy path only
+        self.scalar_max = S.SCALAR_MAX     # fleets this small per type step without numpy
+        self._fwp_rows: tuple = (None, [])
+        self._mrp_rows: tuple = (None, [])
         self._refresh_params()
+
+    # The physics state: arrays (FWState / MRState). The scalar path keeps it as one
+    # tuple per vehicle instead and builds the arrays only when someone reads them.
+    @property
+    def fw(self) -> fw.FWState:
+        if self._fw is None:
+            cols = list(zip(*self._fw_rows))
+            self._fw = fw.FWState(*(np.array(c, float) for c in cols[:7]), np.array(cols[7], bool))
+        return self._fw
+
+    @fw.setter
+    def fw(self, s: fw.FWState) -> None:
+        self._fw, self._fw_rows = s, None
+
+    @property
+    def mr(self) -> mr.MRState:
+        if self._mr is None:
+            cols = list(zip(*self._mr_rows))
+            self._mr = mr.MRState(*(np.array(c, float) for c in cols[:7]), np.array(cols[7], bool))
+        return self._mr
+
+    @mr.setter
+    def mr(self, s: mr.MRState) -> None:
+        self._mr, self._mr_rows = s, None
 
     def by_sysid(self, sysid: int) -> Vehicle | None:
         for v in self.vehicles:
@@ -72,32 +104,78 @@ class Fleet:
         s = self.fw
         vh = np.sqrt(np.maximum(s.airspeed ** 2 - s.vz ** 2, 0.0))
         vx, vy = vh * np.sin(s.heading), vh * np.cos(s.heading)
+        vx, vy = vx + np.where(s.airborne, self.wind[0], 0.0), vy + np.where(s.airborne, self.wind[1], 0.0)
         pitch, rate = s.pitch, s.heading_rate
-        return [Kin(float(s.x[i]), float(s.y[i]), float(s.z[i]), float(vx[i]), float(vy[i]), float(s.vz[i]),
-                    float(s.heading[i]), float(s.airspeed[i]), bool(s.airborne[i]), float(s.bank[i]),
-                    float(pitch[i]), float(rate[i])) for i in range(len(self.planes))]
+        cols = (s.x, s.y, s.z, vx, vy, s.vz, s.heading, s.airspeed, s.airborne, s.bank, pitch, rate)
+        return [Kin(*row) for row in zip(*(a.tolist() for a in cols))]    # tolist: Python floats/bools
 
     def _kin_copters(self) -> list[Kin]:
         s = self.mr
-        gs = s.groundspeed
-        return [Kin(float(s.x[i]), float(s.y[i]), float(s.z[i]), float(s.vx[i]), float(s.vy[i]), float(s.vz[i]),
-                    float(s.yaw[i]), float(gs[i]), bool(s.airborne[i]),
-                    float(np.clip(s.vx[i] * 0.02, -0.3, 0.3)), 0.0, 0.0) for i in range(len(self.copters))]
+        gs = s.groundspeed             # air-relative: Kin.airspeed
+        gvx = s.vx + np.where(s.airborne, self.wind[0], 0.0)
+        gvy = s.vy + np.where(s.airborne, self.wind[1], 0.0)
+        roll = np.minimum(np.maximum(s.vx * 0.02, -0.3), 0.3)
+        cols = (s.x, s.y, s.z, gvx, gvy, s.vz, s.yaw, gs, s.airborne, roll)
+        return [Kin(*row, 0.0, 0.0) for row in zip(*(a.tolist() for a in cols))]
+
+    def _step_planes_scalar(self, t: float, dt: float) -> None:
+        """Same as the vectorised branch of step(), one plane at a time (sitl.scalar)."""
+        p = self.fwp
+        if self._fwp_rows[0] is not p:
+            self._fwp_rows = (p, list(zip(*(a.tolist() for a in (p.v_min, p.v_max, p.bank_max, p.roll_rate,
+                                                                 p.climb_max, p.sink_max)))))
+        rows = self._fwp_rows[1]
+        states = self._fw_rows
+        if states is None:
+            s = self._fw
+            states = list(zip(*(a.tolist() for a in (s.x, s.y, s.z, s.heading, s.airspeed, s.bank, s.vz,
+                                                     s.airborne))))
+        new = []
+        for v, st, pr in zip(self.planes, states, rows):
+            cmd = S.fw_guidance(st, v.ap.update(t, v.ap.kin), pr)
+            st = S.fw_step(st, cmd, pr, p.accel, p.ground_decel, p.vz_accel, dt)
+            v.ap.kin = Kin(*S.fw_kin(st))
+            new.append(st)
+        self._fw, self._fw_rows = None, new
+
+    def _step_copters_scalar(self, t: float, dt: float) -> None:
+        """Same as the vectorised branch of step(), one copter at a time (sitl.scalar)."""
+        p = self.mrp
+        if self._mrp_rows[0] is not p:
+            self._mrp_rows = (p, list(zip(*(a.tolist() for a in (p.speed_max, p.up_max, p.down_max, p.accel)),
+                                          np.asarray(self.land_speed, float).tolist())))
+        rows = self._mrp_rows[1]
+        states = self._mr_rows
+        if states is None:
+            s = self._mr
+            states = list(zip(*(a.tolist() for a in (s.x, s.y, s.z, s.vx, s.vy, s.vz, s.yaw, s.airborne))))
+        new = []
+        for v, st, pr in zip(self.copters, states, rows):
+            cmd = S.mr_guidance(st, v.ap.update(t, v.ap.kin), pr[:4], pr[4])
+            st = S.mr_step(st, cmd, pr[:4], p.accel_z, p.yaw_rate, dt)
+            v.ap.kin = Kin(*S.mr_kin(st))
+            new.append(st)
+        self._mr, self._mr_rows = None, new
 
     def step(self, dt: float) -> None:
         """Advance the whole fleet by dt (<= MAX_SUBSTEP) seconds of sim time."""
         self._refresh_params()
         t = self.t + dt
-        if self.planes:
+        windy = bool(self.wind[0] or self.wind[1])     # sitl.scalar has no wind: use numpy then
+        if 0 < len(self.planes) <= self.scalar_max and not windy:
+            self._step_planes_scalar(t, dt)
+        elif self.planes:
             tg = [v.ap.update(t, v.ap.kin) for v in self.planes]
-            cmd = nav.fixedwing(self.fw, nav.pack(tg), self.fwp)
-            self.fw = fw.step(self.fw, cmd, self.fwp, dt)
+            cmd = nav.fixedwing(self.fw, nav.pack(tg), self.fwp, self.wind)
+            self.fw = fw.step(self.fw, cmd, self.fwp, dt, self.wind)
             for v, k in zip(self.planes, self._kin_planes()):
                 v.ap.kin = k
-        if self.copters:
+        if 0 < len(self.copters) <= self.scalar_max and not windy:
+            self._step_copters_scalar(t, dt)
+        elif self.copters:
             tg = [v.ap.update(t, v.ap.kin) for v in self.copters]
-            cmd = nav.multirotor(self.mr, nav.pack(tg), self.mrp, self.land_speed)
-            self.mr = mr.step(self.mr, cmd, self.mrp, dt)
+            cmd = nav.multirotor(self.mr, nav.pack(tg), self.mrp, self.land_speed, self.wind)
+            self.mr = mr.step(self.mr, cmd, self.mrp, dt, self.wind)
             for v, k in zip(self.copters, self._kin_copters()):
                 v.ap.kin = k
         self.t = t
@@ -144,13 +222,15 @@ async def run(fleet: Fleet, links: dict[int, list], clock: SimClock, stop: async
         for v in fleet.vehicles:
             out = v.tick(t)
             if out:
-                for ln in links.get(v.sysid, []):
-                    ln.send(out)
+                send_all(links.get(v.sysid, []), out)
 
+    # overloaded: let sim time slip rather than spiral; at high speedups 5 s sim is less
+    # than a wall tick, so the bound is also at least 0.25 s of wall time
+    max_lag = max(max_lag_sim, 0.25 * clock.speedup)
     while not stop.is_set():
         target = clock.now()
-        if target - fleet.t > max_lag_sim:      # overloaded: let sim time slip rather than spiral
-            target = fleet.t + max_lag_sim
+        if target - fleet.t > max_lag:
+            target = fleet.t + max_lag
         fleet.advance_to(target, on_tick)
         try:
             await asyncio.wait_for(stop.wait(), timeout=tick_wall)

@@ -35,8 +35,9 @@ class Vehicle:
         self.ap = Autopilot(self.is_plane, self.params, geo, xy)
         self.battery = B.BatteryState(capacity_mah=self.params.get("BATT_CAPACITY"))
         self.bmon = B.BatteryMonitor()
-        self.telemetry = T.TelemetryScheduler()
+        self.telemetry = T.TelemetryScheduler(phase=((sysid - 1) * 0.6180339887) % 1.0)   # sysid 1: phase 0
         self.missions = MissionServer(sysid, self.ap.home_item)
+        self.ap.rally_source = lambda: self.missions.rally
         self.param_server = ParamServer(sysid, self.params)
         self.commands = CommandHandler(self)
         self.clock_unix_usec = unix_usec
@@ -113,6 +114,9 @@ class Vehicle:
         elif t == "MISSION_SET_CURRENT" and self._for_us(m):
             if not ap.set_current(int(m.seq)):
                 return []
+            echo = self.build(T.MISSION_CURRENT, now)   # ArduPilot echoes the requested seq (even 0)
+            echo.seq = int(m.seq)
+            return [echo]
         elif t == "SET_POSITION_TARGET_GLOBAL_INT" and self._for_us(m):
             guided = PlaneMode.GUIDED if self.is_plane else CopterMode.GUIDED
             if ap.mode != guided:

@@ -113,8 +113,8 @@ def test_repeated_count_restarts_and_clear_and_types():
     assert out[0].seq == 0
     out = _upload(srv, g, _items(1))
     assert out[0].type == ACCEPTED and srv.count == 2
-    out = srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 3, 1)), 0.0)   # fence
-    assert out[0].type == UNSUPPORTED and out[0].mission_type == 1
+    out = srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 3, 3)), 0.0)   # no such type
+    assert out[0].type == UNSUPPORTED and out[0].mission_type == 3
     out = srv.handle(g.wire(mav.MAVLink_mission_clear_all_message(1, 1, 0)), 0.0)
     assert out[0].type == ACCEPTED and srv.count == 1
 

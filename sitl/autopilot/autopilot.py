@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ..mission_item import (CMD_NAMES, DO_CHANGE_SPEED, DO_LAND_START, NAV_CMDS, NAV_LAND,
+from ..mission_item import (CMD_NAMES, DO_CHANGE_SPEED, DO_JUMP, DO_LAND_START, NAV_CMDS, NAV_LAND,
                             NAV_LOITER_TIME, NAV_LOITER_TURNS, NAV_LOITER_UNLIM,
                             NAV_RETURN_TO_LAUNCH, NAV_TAKEOFF, NAV_WAYPOINT, MissionItem)
 from ..geo import Geo
@@ -62,6 +62,8 @@ class _Cursor:
     reached: bool = False
     course: float = 0.0
     complete: bool = False
+    angle: float = 0.0          # LOITER_TURNS: angle flown around the centre so far (rad)
+    last_bearing: float | None = None
 
 
 class Autopilot:
@@ -93,6 +95,9 @@ class Autopilot:
         self.gcs_failsafe = False
         self.mission_state = MS_NO_MISSION
         self.nav = NavTarget(Kind.IDLE, throttle=False)
+        self.jumps: dict[int, int] = {}          # DO_JUMP seq -> times run (AP_Mission jump tracking)
+        self.rally_source = lambda: []           # stored rally items (MissionItem), set by the vehicle
+        self.rtl_target: tuple[float, float, float | None] | None = None   # rally point or home, chosen on RTL entry
 
     # ------------------------------------------------------------------ helpers
     def _text(self, text: str, sev: int = SEV_INFO) -> None:
@@ -153,6 +158,8 @@ class Autopilot:
     def set_mode(self, mode: int, reason: str = "GCS") -> bool:
         if not valid_mode(self.is_plane, mode):
             return False
+        if not self.is_plane and mode == CopterMode.AUTO_RTL:
+            return False      # only entered from a mission RTL item here (see report)
         changed = mode != self.mode
         self.mode = int(mode)
         self.hold = self._here()
@@ -164,6 +171,7 @@ class Autopilot:
             self.guided = None
         if mode == (PlaneMode.RTL if self.is_plane else CopterMode.RTL):
             self.rtl_phase = "climb"
+            self.rtl_target = self.best_rally_or_home()
             self.cur = _Cursor(items=[]) if not self.cur.synthetic else self.cur
         if mode == (PlaneMode.AUTO if self.is_plane else CopterMode.AUTO):
             self.cur = _Cursor(items=self.mission, index=max(self.current, 1))
@@ -177,11 +185,19 @@ class Autopilot:
             self.events.append(("current",))
         return True
 
+    def prearm_ok(self) -> bool:
+        """The pre-arm checks we model: a healthy battery above its low/critical failsafe
+        (AP_BattMonitor::arming_checks)."""
+        return not self.battery_failed and self.batt_level < 2
+
     def arm(self, force: bool = False) -> tuple[bool, str]:
         if self.armed:
             return True, ""
         if self.battery_failed and not force:
             self._text("PreArm: Battery 1 unhealthy", SEV_CRITICAL)
+            return False, "battery"
+        if self.batt_level >= 2 and not force:
+            self._text("PreArm: Battery 1 low voltage failsafe", SEV_CRITICAL)
             return False, "battery"
         self.armed = True
         if not self.kin.airborne:
@@ -202,20 +218,51 @@ class Autopilot:
         self._text("Throttle disarmed" if self.is_plane else "Disarming motors")
         return True
 
+    def best_rally_or_home(self) -> tuple[float, float, float | None]:
+        """AP_Rally::calc_best_rally_or_home_location: the nearest rally point; home instead
+        when RALLY_INCL_HOME and home is nearer, or when every rally point is further than
+        RALLY_LIMIT_KM and home is nearer. Returns (x, y, rel alt or None for the mode's own)."""
+        home = (self.home_x, self.home_y, None)
+        best, best_d = None, float("inf")
+        for it in self.rally_source():
+            x, y = self.geo.from_e7(it.x, it.y)
+            d = math.hypot(float(x) - self.kin.x, float(y) - self.kin.y)
+            if d < best_d:
+                best, best_d = (float(x), float(y), it.rel_alt(self.home_amsl)), d
+        if best is None:
+            return home
+        d_home = math.hypot(self.home_x - self.kin.x, self.home_y - self.kin.y)
+        limit = self._param("RALLY_LIMIT_KM", 0.3) * 1000.0
+        if self._param("RALLY_INCL_HOME", 0.0 if self.is_plane else 1.0) >= 0.5 and d_home < best_d:
+            return home
+        if limit > 0 and best_d > limit and d_home < best_d:
+            return home
+        return best
+
     # ------------------------------------------------------------------ commands from the MAVLink layer
-    def set_current(self, seq: int) -> bool:
+    def set_current(self, seq: int, reset: bool = False) -> bool:
+        """MISSION_SET_CURRENT / DO_SET_MISSION_CURRENT (p2 = 1 also resets jump counters)."""
         if not 0 <= seq < max(len(self.mission), 1) or (seq == 0 and len(self.mission) <= 1):
             return False
+        if reset:
+            self.jumps = {}
         self.current = max(seq, 1) if len(self.mission) > 1 else seq
-        if self.mode == (PlaneMode.AUTO if self.is_plane else CopterMode.AUTO) and self.armed:
+        auto = PlaneMode.AUTO if self.is_plane else CopterMode.AUTO
+        if self.mode in (auto, CopterMode.AUTO_RTL if not self.is_plane else auto) and self.armed:
+            if self.mode != auto:
+                self.mode = auto
             self.cur = _Cursor(items=self.mission, index=self.current)
             self.prev = self._here()
+            self.mission_state = MS_ACTIVE
+        elif self.mission_state == MS_COMPLETE:
+            self.mission_state = MS_NOT_STARTED      # AP_Mission: a completed mission becomes stopped
         self.events.append(("current",))
         return True
 
     def set_mission(self, items: list[MissionItem]) -> None:
         """A new mission was accepted: keep the current index (ArduPilot does)."""
         self.mission = list(items)
+        self.jumps = {}
         if len(self.mission) <= 1:
             self.current = 0
             self.mission_state = MS_NO_MISSION
@@ -341,7 +388,8 @@ class Autopilot:
                 return self._auto()
             alt_cm = self._param("ALT_HOLD_RTL", 10000.0)
             alt = self.hold[2] if alt_cm < 0 else alt_cm / 100.0
-            return self._tgt(Kind.LOITER, (self.home_x, self.home_y, alt))
+            tx, ty, talt = self.rtl_target or (self.home_x, self.home_y, None)
+            return self._tgt(Kind.LOITER, (tx, ty, alt if talt is None else talt))
         if m in (PlaneMode.LOITER, PlaneMode.CIRCLE):
             return self._tgt(Kind.LOITER, self.hold)
         if m == PlaneMode.GUIDED:
@@ -372,7 +420,7 @@ class Autopilot:
 
     def _copter(self) -> NavTarget:
         m, k = self.mode, self.kin
-        if m == CopterMode.AUTO:
+        if m in (CopterMode.AUTO, CopterMode.AUTO_RTL):
             return self._auto()
         if m == CopterMode.GUIDED:
             if self.takeoff_alt is not None:
@@ -405,8 +453,9 @@ class Autopilot:
             return NavTarget(Kind.IDLE, k.x, k.y, k.x, k.y, throttle=False)
         return self._tgt(Kind.LAND, (at[0], at[1], 0.0))
 
-    def _copter_rtl(self) -> NavTarget:
+    def _copter_rtl(self, seq: int | None = None) -> NavTarget:
         k = self.kin
+        hx, hy, _ = self.rtl_target or (self.home_x, self.home_y, None)
         rtl_alt = max(self._param("RTL_ALT", 1500.0) / 100.0, 0.0)
         if not k.airborne and self.rtl_phase != "land":
             self.rtl_phase = "land"
@@ -417,18 +466,36 @@ class Autopilot:
                 self.rtl_phase = "return"
             return self._tgt(Kind.LOITER, self.hold)
         if self.rtl_phase == "return":
-            home = (self.home_x, self.home_y, self.hold[2])
-            if math.hypot(k.x - self.home_x, k.y - self.home_y) < 2.0:
+            home = (hx, hy, self.hold[2])
+            if math.hypot(k.x - hx, k.y - hy) < 2.0:
                 self.rtl_phase = "land"
             return self._tgt(Kind.LEG, home)
-        return self._land_copter((self.home_x, self.home_y, 0.0))
+        return self._land_copter((hx, hy, 0.0), seq=seq)
 
     # ------------------------------------------------------------------ mission execution
     def _start(self, c: _Cursor) -> None:
         """Run DO items up to the next NAV item and set it up (AP_Mission::advance_current_nav_cmd)."""
         idx = max(c.index, 1)
+        first_jump = None
         while idx < len(c.items) and c.items[idx].command not in NAV_CMDS:
             it = c.items[idx]
+            if it.command == DO_JUMP and not c.synthetic:
+                # AP_Mission::get_next_cmd: p1 target, p2 repeat count (-1 forever); a jump
+                # reached twice in one search with no NAV item in between is an endless loop
+                if first_jump == idx:
+                    idx = len(c.items)
+                    break
+                first_jump = idx if first_jump is None else first_jump
+                target, times = int(it.param1), int(it.param2)
+                run = self.jumps.get(idx, 0)
+                if 1 <= target < len(c.items) and (times == -1 or run < times):
+                    if times != -1:
+                        self.jumps[idx] = run + 1
+                        self._text(f"Mission: {idx} Jump {run + 1}/{times}")
+                    idx = target
+                else:
+                    idx += 1
+                continue
             if not c.synthetic:
                 self._text(f"Mission: {idx} {CMD_NAMES.get(it.command, str(it.command))}")
             if it.command == DO_CHANGE_SPEED and it.param2 > 0:
@@ -439,11 +506,15 @@ class Autopilot:
             c.complete = True
             if not c.synthetic:
                 self.mission_state = MS_COMPLETE
-                self._text("Mission complete" + (", changing mode to RTL" if self.is_plane else ""))
-                if self.is_plane:
+                self.events.append(("current",))
+                flying = self.kin.airborne and self.armed
+                self._text("Mission complete" + (", changing mode to RTL" if self.is_plane and flying else ""))
+                if self.is_plane and flying:
                     self.set_mode(PlaneMode.RTL, "mission end")
                 else:
                     self.hold = self._here()
+                if not self.is_plane and self.mode == CopterMode.AUTO_RTL:
+                    self.mode = CopterMode.AUTO
             return
         it = c.items[idx]
         if not c.synthetic:
@@ -470,7 +541,10 @@ class Autopilot:
             if it.command == NAV_LOITER_TIME:
                 c.hold_s = max(it.param1, 0.0)
             elif it.command == NAV_LOITER_TURNS:
-                c.hold_s = max(it.param1, 0.0) * 2 * math.pi * c.radius / max(self.cruise, 1.0)
+                if not self.is_plane and abs(it.param3) <= 0.5:
+                    c.radius = 0.0            # ArduCopter: radius 0 turns in place
+                c.hold_s = max(it.param1, 0.0) * 2 * math.pi   # angle to fly, rad
+                c.angle, c.last_bearing = 0.0, None
         elif it.command == NAV_WAYPOINT:
             c.hold_s = 0.0 if self.is_plane else max(it.param1, 0.0)
         elif it.command == NAV_LAND:
@@ -480,7 +554,14 @@ class Autopilot:
             else:
                 self._text("Landing", SEV_NOTICE)
         elif it.command == NAV_RETURN_TO_LAUNCH:
-            self.set_mode(PlaneMode.RTL if self.is_plane else CopterMode.RTL, "mission")
+            if self.is_plane:
+                self.set_mode(PlaneMode.RTL, "mission")
+            else:
+                # ArduCopter ModeAuto::do_RTL: RTL as a sub-mode of AUTO, reported as AUTO_RTL (27)
+                self.mode = CopterMode.AUTO_RTL
+                self.rtl_phase = "climb"
+                self.hold = self._here()
+                self.rtl_target = self.best_rally_or_home()
 
     def _advance(self, c: _Cursor, seq: int, msg: str | None = None) -> None:
         if not c.synthetic:
@@ -502,7 +583,8 @@ class Autopilot:
             if self.is_plane:
                 return self._tgt(Kind.LOITER, self.hold)
             return self._hover()
-        if self.mode not in (PlaneMode.AUTO, PlaneMode.RTL) if self.is_plane else self.mode != CopterMode.AUTO:
+        if self.mode not in (PlaneMode.AUTO, PlaneMode.RTL) if self.is_plane else self.mode not in (CopterMode.AUTO,
+                                                                                                  CopterMode.AUTO_RTL):
             return self._plane() if self.is_plane else self._copter()
         seq = c.index
         tgt = (c.bx, c.by, c.alt)
@@ -533,6 +615,13 @@ class Autopilot:
             if not self.is_plane and c.arrived_t is not None:
                 return self._tgt(Kind.LOITER, tgt)
             return self._tgt(Kind.LEG, tgt, a=self.prev)
+        if c.cmd == NAV_LOITER_TURNS:
+            return self._loiter_turns(c, seq, d)
+        if c.cmd == NAV_RETURN_TO_LAUNCH and not self.is_plane:
+            nt = self._copter_rtl(seq=-1 if c.synthetic else seq)
+            if not self.armed:
+                self._landed_in_mission(c, seq)
+            return nt
         if c.cmd in (NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_LOITER_TURNS):
             arrived = d <= (c.radius + 15.0 if self.is_plane else 2.0)
             if arrived and c.arrived_t is None:
@@ -553,14 +642,60 @@ class Autopilot:
                         self.events.append(("reached", seq))
                     self._text("Landed")
                     self.disarm(force=True)
-                    c.complete = True
+                    self._landed_in_mission(c, seq)
                     return NavTarget(Kind.IDLE, k.x, k.y, k.x, k.y, throttle=False)
                 return self._tgt(Kind.LAND, (c.bx, c.by, 0.0), a=self.prev,
                                  speed=max(self._param("AIRSPEED_MIN", 10.0) + 2.0, 0.8 * self.cruise))
             nt = self._land_copter((c.bx, c.by, 0.0), seq=-1 if c.synthetic else seq)
             if not self.armed:
-                c.complete = True
+                self._landed_in_mission(c, seq)
             return nt
         # unknown NAV command: skip it
         self._advance(c, seq)
         return self._auto()
+
+    def _landed_in_mission(self, c: _Cursor, seq: int) -> None:
+        """Landed on a mission item (NAV_LAND, copter RTL): the item is done; move on so a
+        mission that ends here reports MISSION_STATE_COMPLETE (ArduCopter verify_land /
+        verify_RTL then exit_mission; see the report for ArduPlane)."""
+        if c.synthetic:
+            c.complete = True
+            return
+        c.index, c.started = seq + 1, False
+        self._start(c)
+
+    def _loiter_turns(self, c: _Cursor, seq: int, d: float) -> NavTarget:
+        """NAV_LOITER_TURNS p1 turns, p3 radius (sign = direction): counts the angle flown
+        around the centre once on the circle (ArduPlane verify_loiter_turns sums the heading
+        change; ArduCopter flies AC_Circle at CIRCLE_RATE, default 20 deg/s)."""
+        k = self.kin
+        R = c.radius
+        bearing = math.atan2(k.x - c.bx, k.y - c.by)
+        if self.is_plane:
+            if c.arrived_t is None and d <= R + 15.0:
+                c.arrived_t = self.now
+            if c.arrived_t is not None:
+                if c.last_bearing is not None:
+                    c.angle += abs((bearing - c.last_bearing + math.pi) % (2 * math.pi) - math.pi)
+                c.last_bearing = bearing
+            target = self._tgt(Kind.LOITER, (c.bx, c.by, c.alt), radius=R, direction=c.direction)
+        else:
+            if c.arrived_t is None:
+                ux, uy = ((k.x - c.bx) / d, (k.y - c.by) / d) if d > 1.0 else (0.0, 1.0)
+                edge = (c.bx + R * ux, c.by + R * uy, c.alt)
+                if math.hypot(k.x - edge[0], k.y - edge[1]) <= 2.0 and abs(k.z - c.alt) <= 2.0:
+                    c.arrived_t, c.last_bearing = self.now, math.atan2(ux, uy)
+                    c.course = self.now            # last angle update time
+                return self._tgt(Kind.LEG, edge)
+            rate = math.radians(self._param("CIRCLE_RATE", 20.0))
+            if R >= 1.0:
+                rate = min(rate, self.cruise / R)
+            c.angle += rate * max(self.now - c.course, 0.0)
+            c.course = self.now
+            th = c.last_bearing + c.direction * c.angle
+            target = self._tgt(Kind.LEG, (c.bx + R * math.sin(th), c.by + R * math.cos(th), c.alt))
+        if c.angle >= c.hold_s:
+            self.prev = (c.bx, c.by, c.alt)
+            self._advance(c, seq, f"Reached command #{seq}" if not self.is_plane else f"Reached waypoint #{seq}")
+            return self._auto()
+        return target

@@ -29,6 +29,7 @@ class CopterMode(IntEnum):
     LAND = 9
     POSHOLD = 16
     BRAKE = 17
+    AUTO_RTL = 27     # ArduCopter >= 4.3: AUTO flying a mission NAV_RETURN_TO_LAUNCH (ModeAuto::mode_number)
 
 
 FLAG_CUSTOM = 1
@@ -41,7 +42,7 @@ FLAG_ARMED = 128
 _PLANE_GUIDED = {PlaneMode.AUTO, PlaneMode.RTL, PlaneMode.LOITER, PlaneMode.GUIDED,
                  PlaneMode.CIRCLE, PlaneMode.TAKEOFF}
 _COPTER_GUIDED = {CopterMode.AUTO, CopterMode.RTL, CopterMode.LOITER, CopterMode.GUIDED,
-                  CopterMode.CIRCLE, CopterMode.POSHOLD, CopterMode.BRAKE}
+                  CopterMode.CIRCLE, CopterMode.POSHOLD, CopterMode.BRAKE, CopterMode.AUTO_RTL}
 
 
 def base_mode(is_plane: bool, mode: int, armed: bool) -> int:

@@ -64,8 +64,15 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return np.mod(a + np.pi, 2 * np.pi) - np.pi
 
 
-def fixedwing(s: FWState, t: dict[str, np.ndarray], p: FWParams) -> FWCommand:
-    """Guidance for all planes."""
+def wind_vector(speed: float, from_deg: float) -> tuple[float, float]:
+    """(east, north) m/s of a wind of `speed` blowing FROM `from_deg` (meteorological)."""
+    r = np.radians(from_deg)
+    return (-speed * float(np.sin(r)), -speed * float(np.cos(r)))
+
+
+def fixedwing(s: FWState, t: dict[str, np.ndarray], p: FWParams, wind: tuple[float, float] = (0.0, 0.0)) -> FWCommand:
+    """Guidance for all planes. With wind the course error uses the ground track, so the
+    plane crabs along its legs as an L1 controller does."""
     kind = t["kind"]
     v = np.maximum(s.airspeed, p.v_min)
     l1 = np.maximum(2.5 * v, 30.0)
@@ -95,7 +102,13 @@ def fixedwing(s: FWState, t: dict[str, np.ndarray], p: FWParams) -> FWCommand:
     is_leg = (kind == Kind.LEG) | (kind == Kind.LAND)
     is_loiter = kind == Kind.LOITER
     course = np.where(is_leg, course_leg, np.where(is_loiter, course_loiter, t["course"]))
-    rate = 0.6 * _wrap(course - s.heading) + np.where(is_loiter, ff_rate, 0.0)
+    track = s.heading
+    if wind[0] or wind[1]:
+        vh0 = np.sqrt(np.maximum(s.airspeed ** 2 - s.vz ** 2, 0.0))
+        wx, wy = np.where(s.airborne, wind[0], 0.0), np.where(s.airborne, wind[1], 0.0)
+        gx, gy = vh0 * np.sin(s.heading) + wx, vh0 * np.cos(s.heading) + wy
+        track = np.where(np.hypot(gx, gy) > 1.0, np.arctan2(gx, gy), s.heading)
+    rate = 0.6 * _wrap(course - track) + np.where(is_loiter, ff_rate, 0.0)
     bank = np.arctan(rate * v / G)
 
     # --- vertical ---
@@ -118,8 +131,10 @@ def fixedwing(s: FWState, t: dict[str, np.ndarray], p: FWParams) -> FWCommand:
                      throttle=throttle)
 
 
-def multirotor(s: MRState, t: dict[str, np.ndarray], p: MRParams, land_speed: np.ndarray) -> MRCommand:
-    """Guidance for all copters."""
+def multirotor(s: MRState, t: dict[str, np.ndarray], p: MRParams, land_speed: np.ndarray,
+               wind: tuple[float, float] = (0.0, 0.0)) -> MRCommand:
+    """Guidance for all copters: a ground-velocity demand, flown as air velocity = demand - wind
+    (the position controller's wind compensation), so upwind legs are slower at speed_max."""
     kind = t["kind"]
     dx, dy = t["bx"] - s.x, t["by"] - s.y
     d = np.hypot(dx, dy)
@@ -136,5 +151,8 @@ def multirotor(s: MRState, t: dict[str, np.ndarray], p: MRParams, land_speed: np
     # yaw toward travel when moving, otherwise hold
     moving = spd > 1.0
     yaw = np.where(moving, np.arctan2(vx, vy), s.yaw)
+    if wind[0] or wind[1]:
+        vx = vx - np.where(s.airborne, wind[0], 0.0)
+        vy = vy - np.where(s.airborne, wind[1], 0.0)
     return MRCommand(vx=np.where(idle, 0.0, vx), vy=np.where(idle, 0.0, vy),
                      vz=np.where(idle, -1.0, vz), yaw=yaw, motors=~idle)

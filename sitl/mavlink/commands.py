@@ -111,7 +111,9 @@ class CommandHandler:
                 ap.current = int(p1)
             return ACCEPTED if ap.set_mode(PlaneMode.AUTO if plane else CopterMode.AUTO) else FAILED
         if cmd == DO_SET_MISSION_CURRENT:
-            return ACCEPTED if ap.set_current(int(p1)) else DENIED
+            # GCS_MAVLINK::handle_command_do_set_mission_current: p2 = 1 resets the mission's
+            # jump counters; a bad seq is FAILED; success volunteers MISSION_CURRENT
+            return ACCEPTED if ap.set_current(int(p1), reset=int(p2) == 1) else FAILED
         if cmd == DO_CHANGE_ALTITUDE:
             if not plane:
                 return UNSUPPORTED          # ArduCopter has no handler for it

@@ -73,3 +73,26 @@ class Link(asyncio.DatagramProtocol):
     def describe(self) -> str:
         loc = f"{self.local[0]}:{self.local[1]}" if self.local else "?"
         return f"{self.name}={loc}->{self.dest[0]}:{self.dest[1]}" if self.dest else f"{self.name}={loc}"
+
+
+def send_all(links: list[Link], msgs: list) -> None:
+    """Send msgs on every link of one vehicle, packing each message once.
+
+    The links of a vehicle share one header (sysid, compid 1, MAVLink 2, unsigned),
+    so the same bytes go to every link and peer; the sequence number is the first
+    link's and counts per vehicle, not per link (MAVLink allows this; a receiver
+    sees no gaps on any link because every message goes to all of them)."""
+    if not msgs or not links:
+        return
+    sinks = [(ln.transport.sendto, t) for ln in links if ln.transport is not None for t in ln.targets()]
+    if not sinks:
+        return
+    packer = links[0].mav
+    for m in msgs:
+        buf = m.pack(packer)
+        packer.seq = (packer.seq + 1) % 256
+        for sendto, t in sinks:
+            try:
+                sendto(buf, t)
+            except OSError:
+                pass

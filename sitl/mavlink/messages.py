@@ -13,7 +13,8 @@ STANDBY, ACTIVE, CRITICAL = 3, 4, 5
 # sensors: gyro|accel|mag|baro|gps|angular rate|attitude|yaw|z|xy|motors|rc|ahrs|battery
 SENSORS = (1 | 2 | 4 | 8 | 32 | 1024 | 2048 | 4096 | 8192 | 16384 | 32768 | 65536 | 2097152 | 33554432)
 SENSOR_BATTERY = 33554432
-CAPABILITIES = 4 | 8 | 8192   # MISSION_INT | COMMAND_INT | MAVLINK2
+CAPABILITIES = 4 | 8 | 8192 | 16384 | 32768   # MISSION_INT | COMMAND_INT | MAVLINK2 | MISSION_FENCE | MISSION_RALLY
+PREARM_CHECK = 0x10000000     # MAV_SYS_STATUS_PREARM_CHECK: present+enabled; healthy when the checks pass
 
 
 def heartbeat(v):
@@ -39,7 +40,10 @@ def build(v, mid: int, now: float):
         return heartbeat(v)
     if mid == T.SYS_STATUS:
         health = SENSORS & ~(SENSOR_BATTERY if ap.battery_failed else 0)
-        return mav.MAVLink_sys_status_message(SENSORS, SENSORS, health, 200, int(b.voltage * 1000),
+        if ap.armed or ap.prearm_ok():
+            health |= PREARM_CHECK
+        return mav.MAVLink_sys_status_message(SENSORS | PREARM_CHECK, SENSORS | PREARM_CHECK, health, 200,
+                                              int(b.voltage * 1000),
                                               int(b.current_a * 100), b.remaining_pct, 0, 0, 0, 0, 0, 0)
     if mid == T.BATTERY_STATUS:
         volts = [min(int(b.voltage * 1000), 65534)] + [65535] * 9

@@ -14,6 +14,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from ..mission_item import MissionItem
 
 ACCEPTED, ERROR, UNSUPPORTED, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 1, 3, 13, 14, 15
+UNSUPPORTED_FRAME = 2
+MISSION, FENCE, RALLY = 0, 1, 2     # MAV_MISSION_TYPE
+# fence items (MissionItemProtocol_Fence.cpp): return point, polygon vertices, circles
+FENCE_RETURN, FENCE_POLY_IN, FENCE_POLY_EX, FENCE_CIRCLE_IN, FENCE_CIRCLE_EX = 5000, 5001, 5002, 5003, 5004
+RALLY_POINT = 5100
+_FENCE_FRAMES = {0, 3, 5, 6, 10, 11}   # global, relative, terrain (float and INT)
+_RALLY_FRAMES = {3, 6}                 # MissionItemProtocol_Rally: relative-alt frames only
 RETRY_S = 1.0     # ArduPilot re-requests an unanswered item after 1 s
 TIMEOUT_S = 8.0   # ... and cancels the upload after 8 s of silence
 
@@ -26,6 +33,8 @@ class _Upload:
     expected: int = 0
     last_rx: float = 0.0
     last_req: float = 0.0
+    mtype: int = MISSION
+    end: int | None = None     # MISSION_WRITE_PARTIAL_LIST: last seq asked for (inclusive)
 
 
 def _item_from_msg(m) -> MissionItem:
@@ -38,6 +47,49 @@ def _item_from_msg(m) -> MissionItem:
                        m.param3, m.param4, x, y, float(m.z), getattr(m, "mission_type", 0))
 
 
+def check_item(mtype: int, it: MissionItem) -> int:
+    """MAV_MISSION_RESULT for one uploaded fence/rally item (as ArduPilot converts them)."""
+    if mtype == FENCE:
+        if it.frame not in _FENCE_FRAMES:
+            return UNSUPPORTED_FRAME
+        if it.command not in (FENCE_RETURN, FENCE_POLY_IN, FENCE_POLY_EX, FENCE_CIRCLE_IN, FENCE_CIRCLE_EX):
+            return UNSUPPORTED
+        return ACCEPTED
+    if mtype == RALLY:
+        if it.command != RALLY_POINT:
+            return UNSUPPORTED
+        if it.frame not in _RALLY_FRAMES:
+            return UNSUPPORTED_FRAME
+        if not -900000000 <= it.x <= 900000000:
+            return 10          # INVALID_PARAM5_X
+        if not -1800000000 <= it.y <= 1800000000:
+            return 11          # INVALID_PARAM6_Y
+        if not -32768 <= it.z <= 32767:
+            return 12          # INVALID_PARAM7
+        return ACCEPTED
+    return ACCEPTED
+
+
+def check_fence(items: list[MissionItem]) -> bool:
+    """Polygons must be runs of >= 3 vertices, each carrying the run length in param1
+    (AC_PolyFence_loader::validate_fence); circles need a positive radius."""
+    i = 0
+    while i < len(items):
+        it = items[i]
+        if it.command in (FENCE_POLY_IN, FENCE_POLY_EX):
+            n = int(it.param1)
+            if n < 3 or i + n > len(items):
+                return False
+            if any(items[j].command != it.command or int(items[j].param1) != n for j in range(i, i + n)):
+                return False
+            i += n
+            continue
+        if it.command in (FENCE_CIRCLE_IN, FENCE_CIRCLE_EX) and it.param1 <= 0:
+            return False
+        i += 1
+    return True
+
+
 class MissionServer:
     """Holds the committed mission (index 0 = home) and runs transfers."""
 
@@ -48,6 +100,16 @@ class MissionServer:
         self.upload: _Upload | None = None
         self.version = 0          # bumped on every commit/clear
         self._last_done: tuple[tuple[int, int], int] | None = None
+        self._other: dict[int, list[MissionItem]] = {FENCE: [], RALLY: []}   # stored apart, seq 0 = first
+        self.other_version = {FENCE: 0, RALLY: 0}
+
+    @property
+    def fence(self) -> list[MissionItem]:
+        return list(self._other[FENCE])
+
+    @property
+    def rally(self) -> list[MissionItem]:
+        return list(self._other[RALLY])
 
     # -- public view -------------------------------------------------------
     @property
@@ -71,84 +133,124 @@ class MissionServer:
         return mav.MAVLink_mission_ack_message(peer[0], peer[1], result, mtype)
 
     def _req(self, up: _Upload):
-        return mav.MAVLink_mission_request_int_message(up.peer[0], up.peer[1], up.expected, 0)
+        return mav.MAVLink_mission_request_int_message(up.peer[0], up.peer[1], up.expected, up.mtype)
+
+    def stored(self, mtype: int) -> list[MissionItem]:
+        return self.items if mtype == MISSION else self._other[mtype]
+
+    def _commit(self, mtype: int, items: list[MissionItem]) -> None:
+        if mtype == MISSION:
+            self._items = [self._home()] + list(items[1:])
+            self.version += 1
+        else:
+            self._other[mtype] = [MissionItem(i, it.frame, it.command, 0, 1, it.param1, it.param2, it.param3,
+                                              it.param4, it.x, it.y, it.z, mtype) for i, it in enumerate(items)]
+            self.other_version[mtype] += 1
+
+    def _busy(self, mtype: int, peer) -> bool:
+        up = self.upload
+        return up is not None and up.mtype == mtype and up.peer != peer
 
     def handle(self, m, now: float) -> list:
         t = m.get_type()
         if t not in ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
-                     "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL"):
+                     "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL", "MISSION_WRITE_PARTIAL_LIST"):
             return []
         if not self._for_us(m):
             return []
         peer = (m.get_srcSystem(), m.get_srcComponent())
         mtype = getattr(m, "mission_type", 0)
-        if t == "MISSION_COUNT":
-            return self._on_count(m, peer, mtype, now)
         if t in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             return self._on_item(m, peer, mtype, now)
-        if t == "MISSION_REQUEST_LIST":
-            if mtype != 0:
-                return [self._ack(peer, UNSUPPORTED, mtype)]
-            return [mav.MAVLink_mission_count_message(peer[0], peer[1], self.count, 0)]
-        if t in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-            if mtype != 0:
-                return [self._ack(peer, UNSUPPORTED, mtype)]
-            items = self.items
-            if not 0 <= m.seq < len(items):
-                return [self._ack(peer, INVALID_SEQUENCE)]
-            it = items[m.seq]
-            return [mav.MAVLink_mission_item_int_message(
-                peer[0], peer[1], it.seq, it.frame, it.command, 0, it.autocontinue,
-                it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, 0)]
-        # MISSION_CLEAR_ALL
-        if mtype != 0:
+        if mtype not in (MISSION, FENCE, RALLY):
             return [self._ack(peer, UNSUPPORTED, mtype)]
-        if self.upload is not None and self.upload.peer != peer:
-            return [self._ack(peer, DENIED)]
-        self.upload = None
-        self._items = [self._home()]
-        self.version += 1
-        return [self._ack(peer, ACCEPTED)]
+        if t == "MISSION_COUNT":
+            return self._on_count(m, peer, mtype, now)
+        if t == "MISSION_WRITE_PARTIAL_LIST":
+            return self._on_partial(m, peer, mtype, now)
+        if t == "MISSION_REQUEST_LIST":
+            if self._busy(mtype, peer):
+                return [self._ack(peer, DENIED, mtype)]     # ArduPilot: no download during an upload
+            return [mav.MAVLink_mission_count_message(peer[0], peer[1], len(self.stored(mtype)), mtype)]
+        if t in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            items = self.stored(mtype)
+            if not 0 <= m.seq < len(items):
+                return [self._ack(peer, INVALID_SEQUENCE, mtype)]
+            it = items[m.seq]
+            z = 0.0 if mtype == FENCE else it.z          # ArduPilot stores no fence altitude
+            frame = it.frame if mtype == MISSION else (3 if mtype == RALLY else it.frame)
+            return [mav.MAVLink_mission_item_int_message(
+                peer[0], peer[1], it.seq, frame, it.command, 0, it.autocontinue,
+                it.param1, it.param2, it.param3, it.param4, it.x, it.y, z, mtype)]
+        # MISSION_CLEAR_ALL
+        if self._busy(mtype, peer):
+            return [self._ack(peer, DENIED, mtype)]
+        if self.upload is not None and self.upload.mtype == mtype:
+            self.upload = None
+        self._commit(mtype, [self._home()] if mtype == MISSION else [])
+        return [self._ack(peer, ACCEPTED, mtype)]
+
+    def _on_partial(self, m, peer, mtype, now) -> list:
+        """MISSION_WRITE_PARTIAL_LIST (MissionItemProtocol::handle_mission_write_partial_list):
+        start/end within the stored list (end == count appends one), else ERROR; then
+        request start..end; items replace (or append at count) when all have arrived."""
+        if self._busy(mtype, peer):
+            return [self._ack(peer, DENIED, mtype)]
+        n = len(self.stored(mtype))
+        s, e = m.start_index, m.end_index
+        if s < 0 or e < 0 or s > n or e > n or e < s:
+            return [self._ack(peer, ERROR, mtype)]
+        self._last_done = None
+        self.upload = _Upload(peer, e + 1, list(self.stored(mtype)) + [None] * max(e + 1 - n, 0), s, now, now,
+                              mtype, e)
+        return [self._req(self.upload)]
 
     def _on_count(self, m, peer, mtype, now) -> list:
-        if mtype != 0:
-            return [self._ack(peer, UNSUPPORTED, mtype)]
         if self.upload is not None and self.upload.peer != peer:
-            return [self._ack(peer, DENIED)]
+            return [self._ack(peer, DENIED, mtype)]
         self._last_done = None
         if m.count == 0:
             self.upload = None
-            self._items = [self._home()]
-            self.version += 1
-            return [self._ack(peer, ACCEPTED)]
+            self._commit(mtype, [self._home()] if mtype == MISSION else [])
+            return [self._ack(peer, ACCEPTED, mtype)]
         # a repeated COUNT from the same GCS restarts the transfer
-        self.upload = _Upload(peer, m.count, [None] * m.count, 0, now, now)
+        self.upload = _Upload(peer, m.count, [None] * m.count, 0, now, now, mtype)
         return [self._req(self.upload)]
 
     def _on_item(self, m, peer, mtype, now) -> list:
         up = self.upload
         if up is None or up.peer != peer:
             if self._last_done is not None and self._last_done[0] == peer and m.seq == self._last_done[1] - 1:
-                return [self._ack(peer, ACCEPTED)]        # duplicate of the last item: re-ACK
+                return [self._ack(peer, ACCEPTED, mtype)]        # duplicate of the last item: re-ACK
             return []
-        if mtype != 0:
+        if mtype != up.mtype:
             return []
         up.last_rx = now
         if m.seq != up.expected:
             # duplicate (seq < expected) or out of sequence (seq > expected): ask again
             up.last_req = now
             return [self._req(up)]
-        up.items[m.seq] = _item_from_msg(m)
+        it = _item_from_msg(m)
+        res = check_item(mtype, it)
+        if res != ACCEPTED:
+            # ArduPilot aborts the transfer on a bad item; the stored list stays as it was
+            self.upload = None
+            return [self._ack(peer, res, mtype)]
+        if up.expected < len(up.items):
+            up.items[m.seq] = it
+        else:
+            up.items.append(it)
         up.expected += 1
         if up.expected < up.count:
             up.last_req = now
             return [self._req(up)]
-        # complete: swap in atomically
-        self._items = [self._home()] + [it for it in up.items[1:]]  # type: ignore[misc]
-        self.version += 1
+        # complete: validate, then swap in atomically
         self.upload = None
+        if mtype == FENCE and not check_fence(up.items):          # type: ignore[arg-type]
+            return [self._ack(peer, ERROR, mtype)]
+        self._commit(mtype, up.items)                             # type: ignore[arg-type]
         self._last_done = (peer, up.count)
-        return [self._ack(peer, ACCEPTED)]
+        return [self._ack(peer, ACCEPTED, mtype)]
 
     def tick(self, now: float) -> list:
         up = self.upload
@@ -156,7 +258,7 @@ class MissionServer:
             return []
         if now - up.last_rx >= TIMEOUT_S:
             self.upload = None
-            return [self._ack(up.peer, CANCELLED)]
+            return [self._ack(up.peer, CANCELLED, up.mtype)]
         if now - up.last_req >= RETRY_S:
             up.last_req = now
             return [self._req(up)]

@@ -15,9 +15,11 @@ KNOWN = set(DEFAULT_INTERVALS) | {AUTOPILOT_VERSION}
 
 
 class TelemetryScheduler:
-    def __init__(self) -> None:
+    def __init__(self, phase: float = 0.0) -> None:
+        """Every stream is sent at once, then at (k - phase) * interval: `phase` in [0, 1)
+        staggers vehicles so that a fleet does not send all its 1 Hz messages in one tick."""
         self.interval: dict[int, float | None] = dict(DEFAULT_INTERVALS)
-        self._next: dict[int, float] = {k: 0.0 for k in self.interval}
+        self._next: dict[int, float] = {k: -(phase % 1.0) * iv for k, iv in self.interval.items()}
         self._earliest = 0.0
 
     def set_interval(self, msgid: int, interval_us: float, now: float) -> bool:

@@ -36,7 +36,7 @@ class BatteryState:
     def soc(self) -> float:
         if self.failed:
             return 0.0
-        return float(np.clip(1.0 - self.consumed_mah / self.capacity_mah, 0.0, 1.0))
+        return min(max(1.0 - self.consumed_mah / self.capacity_mah, 0.0), 1.0)   # np.clip: ~5 us on a float
 
     @property
     def remaining_pct(self) -> int:

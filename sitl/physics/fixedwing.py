@@ -78,8 +78,10 @@ class FWCommand:
     throttle: np.ndarray  # bool: engine running (False = idle on ground, glide in air)
 
 
-def step(s: FWState, c: FWCommand, p: FWParams, dt: float) -> FWState:
-    """Advance all planes by dt seconds (dt <= ~0.05 s for good turn fidelity)."""
+def step(s: FWState, c: FWCommand, p: FWParams, dt: float, wind: tuple[float, float] = (0.0, 0.0)) -> FWState:
+    """Advance all planes by dt seconds (dt <= ~0.05 s for good turn fidelity).
+    `wind` (east, north m/s, the direction it blows to) drifts planes that are airborne:
+    heading and airspeed are air-relative, position moves with air velocity + wind."""
     air = s.airborne
     bank_cmd = _clip(c.bank, -p.bank_max, p.bank_max)
     dbank = _clip(bank_cmd - s.bank, -p.roll_rate * dt, p.roll_rate * dt)
@@ -101,8 +103,8 @@ def step(s: FWState, c: FWCommand, p: FWParams, dt: float) -> FWState:
     hdg_rate = np.where(air2, G * np.tan(bank) / np.maximum(v, 1.0), 0.0)
     heading = np.mod(s.heading + hdg_rate * dt, 2 * np.pi)
     vh = np.sqrt(np.maximum(v * v - vz * vz, 0.0))
-    x = s.x + vh * np.sin(heading) * dt
-    y = s.y + vh * np.cos(heading) * dt
+    x = s.x + (vh * np.sin(heading) + np.where(air2, wind[0], 0.0)) * dt
+    y = s.y + (vh * np.cos(heading) + np.where(air2, wind[1], 0.0)) * dt
     z = s.z + vz * dt
 
     touchdown = air2 & (z <= 0.0) & (vz <= 0.0)

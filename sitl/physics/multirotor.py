@@ -66,8 +66,9 @@ class MRCommand:
     motors: np.ndarray  # bool: armed and spinning
 
 
-def step(s: MRState, c: MRCommand, p: MRParams, dt: float) -> MRState:
-    """Advance all copters by dt seconds."""
+def step(s: MRState, c: MRCommand, p: MRParams, dt: float, wind: tuple[float, float] = (0.0, 0.0)) -> MRState:
+    """Advance all copters by dt seconds. vx/vy are air-relative (speed_max limits airspeed);
+    airborne copters move with air velocity + `wind` (east, north m/s)."""
     # clamp commanded horizontal speed, then accel-limit the change (as a vector)
     cs = np.hypot(c.vx, c.vy)
     k = np.where(cs > p.speed_max, p.speed_max / np.maximum(cs, 1e-9), 1.0)
@@ -88,7 +89,9 @@ def step(s: MRState, c: MRCommand, p: MRParams, dt: float) -> MRState:
 
     dyaw = np.mod(c.yaw - s.yaw + np.pi, 2 * np.pi) - np.pi
     yaw = np.mod(s.yaw + _clip(dyaw, -p.yaw_rate * dt, p.yaw_rate * dt), 2 * np.pi)
-    x, y, z = s.x + vx * dt, s.y + vy * dt, s.z + vz * dt
+    x = s.x + (vx + np.where(air, wind[0], 0.0)) * dt
+    y = s.y + (vy + np.where(air, wind[1], 0.0)) * dt
+    z = s.z + vz * dt
     touchdown = air & (z <= 0.0) & (vz <= 0.0)
     air2 = air & ~touchdown
     z = np.maximum(z, 0.0)
