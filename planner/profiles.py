@@ -44,16 +44,54 @@ class AutopilotProfile:
         return [self._cmd(sysid, MAV.MAV_CMD_DO_SET_MISSION_CURRENT, seq),
                 self.set_mode(sysid, self.auto_mode)]
 
-    def change_altitude(self, sysid: int, altitude: float) -> CommandTransaction:
-        """Retarget the altitude (relative to home) the vehicle flies now."""
-        return self._cmd(sysid, MAV.MAV_CMD_DO_CHANGE_ALTITUDE, altitude,
-                         MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT)
+    def change_altitude(self, sysid: int, altitude: float, home_amsl: float) -> list[CommandTransaction]:
+        """Fly at `altitude` (metres above home) now, keeping to the mission.
+
+        ArduPlane retargets the current waypoint's altitude and the next
+        waypoint brings its own back, so the planner re-asserts an advisory
+        when MISSION_CURRENT moves on."""
+        return [self._cmd(sysid, MAV.MAV_CMD_DO_CHANGE_ALTITUDE, altitude,
+                          MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT)]
+
+    def resume_altitude(self, sysid: int, altitude: float, home_amsl: float) -> list[CommandTransaction]:
+        """Back to the planned altitude after an advisory."""
+        return self.change_altitude(sysid, altitude, home_amsl)
 
     def inject_battery_failure(self, sysid: int) -> CommandTransaction:
         return self._cmd(sysid, MAV.MAV_CMD_INJECT_FAILURE,
                          MAV.FAILURE_UNIT_SYSTEM_BATTERY, MAV.FAILURE_TYPE_OFF, 0)
 
 
+@dataclass(frozen=True)
+class Px4Profile(AutopilotProfile):
+    """PX4: custom_mode is main<<16 | sub<<24, set by DO_SET_MODE with the
+    main and sub modes in p2/p3; mission seq 0 is the first real item.
+    DO_CHANGE_ALTITUDE (p1 AMSL, whatever p2 says) switches PX4 to
+    AUTO.LOITER at that altitude (Commander.cpp, navigator_main.cpp), so an
+    advisory leaves the mission and its end resumes it in AUTO.MISSION."""
+
+    main_auto: int = 4
+    sub_mission: int = 4
+
+    def set_mode(self, sysid: int, custom_mode: int) -> CommandTransaction:
+        main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+        return self._cmd(sysid, MAV.MAV_CMD_DO_SET_MODE,
+                         MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub)
+
+    def change_altitude(self, sysid: int, altitude: float, home_amsl: float) -> list[CommandTransaction]:
+        return [self._cmd(sysid, MAV.MAV_CMD_DO_CHANGE_ALTITUDE, home_amsl + altitude,
+                          MAV.MAV_FRAME_GLOBAL)]
+
+    def resume_altitude(self, sysid: int, altitude: float, home_amsl: float) -> list[CommandTransaction]:
+        # Back into the mission: the current item flies at its own altitude.
+        return [self.set_mode(sysid, self.auto_mode)]
+
+
+def _px4_mode(main: int, sub: int = 0) -> int:
+    return (main << 16) | (sub << 24)
+
+
+PX4 = Px4Profile("PX4", auto_mode=_px4_mode(4, 4), loiter_mode=_px4_mode(4, 3), home_at_seq0=False)
 ARDUPLANE = AutopilotProfile("ArduPlane", auto_mode=10, loiter_mode=12, home_at_seq0=True)
 ARDUCOPTER = AutopilotProfile("ArduCopter", auto_mode=3, loiter_mode=5, home_at_seq0=True)
 
@@ -64,6 +102,10 @@ class UnsupportedAutopilot(Exception):
 
 def profile_for(autopilot: int, vehicle_type: int) -> AutopilotProfile:
     """Pick the profile from HEARTBEAT.autopilot and HEARTBEAT.type."""
+    if autopilot == MAV.MAV_AUTOPILOT_PX4 and vehicle_type in (
+            MAV.MAV_TYPE_FIXED_WING, MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR,
+            MAV.MAV_TYPE_OCTOROTOR):
+        return PX4
     if autopilot == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
         if vehicle_type == MAV.MAV_TYPE_FIXED_WING:
             return ARDUPLANE

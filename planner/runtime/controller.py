@@ -244,9 +244,12 @@ class MissionController:
         return f"unknown action {action!r}"
 
     async def _send_and_log(self, ac: Aircraft, txn: CommandTransaction) -> None:
-        outcome = await self.command(txn)
-        if not outcome.ok:
-            self.timeline.add(self.now(), "error", ac.name, str(outcome))
+        await self._send_all_and_log(ac, [txn])
+
+    async def _send_all_and_log(self, ac: Aircraft, txns: list[CommandTransaction]) -> None:
+        failure = await self._commands(ac, txns)
+        if failure is not None:
+            self.timeline.add(self.now(), "error", ac.name, failure)
 
     # -- health: Algorithm 2's trigger ------------------------------------------------
     def _watch_health(self, now: float) -> None:
@@ -509,7 +512,8 @@ class MissionController:
                                                           ra.target_altitude, names[ra.intruder].name,
                                                           (v.x, v.y, v.alt)))
                 self._commanded_alt[sysid] = (ra.target_altitude, v.mission_seq)
-                self._spawn(self._send_and_log(ac, ac.profile.change_altitude(sysid, ra.target_altitude)))
+                self._spawn(self._send_all_and_log(ac, ac.profile.change_altitude(
+                    sysid, ra.target_altitude, self.mission.home.alt)))
         for sysid in decision.returning:
             ac = names[sysid]
             self._commanded_alt.pop(sysid, None)
@@ -517,4 +521,5 @@ class MissionController:
                 continue
             self.timeline.add(now, "tcas", ac.name,
                               f"clear of conflict: back to {ac.planned_altitude:.0f} m")
-            self._spawn(self._send_and_log(ac, ac.profile.change_altitude(sysid, ac.planned_altitude)))
+            self._spawn(self._send_all_and_log(ac, ac.profile.resume_altitude(
+                sysid, ac.planned_altitude, self.mission.home.alt)))

@@ -1,0 +1,50 @@
+"""The planner flies vehicles that present themselves as PX4 through its PX4
+profile (custom_mode main/sub, mission seq 0 = first item), end to end."""
+from __future__ import annotations
+
+import json
+
+from pymavlink import mavutil
+
+from planner.mission.xmlio import load_mission
+
+from .support import ROOT, free_udp_port
+
+SPEEDUP = 20
+
+
+def test_two_px4_planes_fly_the_mission_and_the_backup_takes_over(processes, tmp_path):
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    port = free_udp_port()
+    h = mission.home
+    processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
+                    "--autopilot", "px4", "--speedup", str(SPEEDUP),
+                    "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0")
+    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml",
+                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
+                              "--event", "75:kill:near", "--out", str(tmp_path),
+                              "--max-duration", "900")
+    out, _ = planner.communicate(timeout=240)
+    assert planner.returncode == 0, out[-3000:]
+    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
+    assert summary["tasks"]["zone"]["status"] == "DONE"
+    assert summary["tasks"]["zone"]["flown_by"] == ["near", "far"]
+    assert summary["aircraft"]["near"]["status"] == "DEAD"
+    assert "heard: PX4" in out
+
+    # On the wire: PX4 mode changes carry main/sub modes, and the first
+    # mission item is the takeoff itself (no home item at seq 0).
+    log = mavutil.mavlink_connection(str(tmp_path / "two-planes.tlog"), dialect="ardupilotmega")
+    set_modes, first_items = [], {}
+    while True:
+        m = log.recv_match(type=["COMMAND_LONG", "MISSION_ITEM_INT"])
+        if m is None:
+            break
+        if m.get_srcSystem() != 255:
+            continue
+        if m.get_type() == "COMMAND_LONG" and m.command == 176:
+            set_modes.append((m.param1, m.param2, m.param3))
+        elif m.get_type() == "MISSION_ITEM_INT" and m.seq == 0:
+            first_items.setdefault(m.target_system, m.command)
+    assert set_modes and all(p == (1.0, 4.0, 4.0) for p in set_modes)   # AUTO.MISSION
+    assert first_items == {1: 22, 2: 22}                                # NAV_TAKEOFF
