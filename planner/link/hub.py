@@ -16,7 +16,7 @@ from typing import Any, Callable, Protocol
 
 from ..clock import MissionClock
 from .tlog import TlogWriter
-from .transport import Address, Transport, UdpTransport, parse_connection
+from .transport import Address, Transport, open_transport
 from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV
 
 log = logging.getLogger(__name__)
@@ -70,7 +70,7 @@ class Hub:
 
     # -- links -------------------------------------------------------------
     async def connect(self, url: str) -> Transport:
-        transport = await UdpTransport(parse_connection(url), self._on_datagram).open()
+        transport = await open_transport(url, self._on_datagram)
         self.transports.append(transport)
         if self._ticker is None:
             self._ticker = asyncio.get_running_loop().create_task(self._tick_loop())
@@ -95,7 +95,7 @@ class Hub:
         self._subscribers.append(callback)
 
     # -- receive -----------------------------------------------------------
-    def _parser(self, transport: Transport, address: Address) -> MAV.MAVLink:
+    def _parser(self, transport: Transport, address: Address | None) -> MAV.MAVLink:
         key = (id(transport), address)
         parser = self._parsers.get(key)
         if parser is None:
@@ -104,7 +104,7 @@ class Hub:
             self._parsers[key] = parser
         return parser
 
-    def _on_datagram(self, transport: Transport, data: bytes, address: Address) -> None:
+    def _on_datagram(self, transport: Transport, data: bytes, address: Address | None) -> None:
         try:
             messages = self._parser(transport, address).parse_buffer(data) or []
         except Exception:   # pymavlink raises on some corrupt input even when robust
