@@ -77,8 +77,9 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
                              "may be repeated")
     parser.add_argument("--speedup", type=_positive, default=1.0,
                         help="the simulator's speedup, so the planner's clock matches (default 1)")
-    parser.add_argument("--event", action="append", default=[], metavar="TIME:kill:NAME",
-                        help="scripted operator event at a mission time in seconds, e.g. 120:kill:red")
+    parser.add_argument("--event", action="append", default=[], metavar="TIME:ACTION:NAME",
+                        help="scripted operator event at a mission time in seconds: kill (battery "
+                             "failure), revive or land, e.g. 120:kill:red")
     parser.add_argument("--out", default="out", metavar="DIR", help="report folder (default out/)")
     parser.add_argument("--max-duration", type=_positive, default=3600.0, metavar="S",
                         help="give up after this many mission seconds (default 3600)")
@@ -86,7 +87,7 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="mission seconds to wait for every aircraft (default 60)")
     parser.add_argument("--no-tcas", action="store_true", help="turn collision avoidance off")
     parser.add_argument("--interactive", action="store_true",
-                        help="read operator commands on stdin (kill NAME, status, quit); "
+                        help="read operator commands on stdin (kill/revive/land NAME, status, quit); "
                              "on by default when stdin is a terminal")
     parser.add_argument("--quiet", action="store_true", help="do not print the timeline as it happens")
     parser.set_defaults(handler=cmd_run)

@@ -111,3 +111,430 @@ def lanes_length(lanes: Sequence[Lane]) -> float:
     total = sum(lane.length for lane in lanes)
     total += sum(math.dist(a.end, b.start) for a, b in zip(lanes, lanes[1:]))
     return total
+
+
+# --- convex polygons, sensor footprints, alternate lanes, splitting ----------
+#
+# Lane direction for a polygon: the direction of the polygon's minimum width
+# (rotating calipers: the minimum is always reached with one edge flush, so
+# the lanes run parallel to that edge). It gives the fewest lanes, hence the
+# fewest turns; for a rectangle it is the long side, as ``survey_lanes``. Ties
+# (a square, a regular polygon) go to the longer edge, then to the edge
+# nearest east-west, then to the first edge in the given order.
+
+# QGroundControl survey defaults (its Survey / CameraCalc settings).
+QGC_SIDE_OVERLAP = 0.70          # fraction of the footprint shared by neighbour lanes
+QGC_FRONT_OVERLAP = 0.70
+QGC_DISTANCE_TO_SURFACE = 100.0  # m
+QGC_TURNAROUND_FIXED_WING = 30.0  # m flown straight beyond the zone before turning
+QGC_TURNAROUND_MULTIROTOR = 10.0
+
+
+def spacing_from_footprint(altitude: float, hfov_deg: float,
+                           side_overlap: float = QGC_SIDE_OVERLAP) -> float:
+    """Lane spacing (m) for a downward camera: footprint width
+    w = 2·alt·tan(hfov/2) across the track, spacing = w·(1 − side_overlap).
+
+    ``altitude`` in m above the ground (flat ground assumed), ``hfov_deg``
+    the horizontal field of view across the track in degrees (0..180),
+    ``side_overlap`` in [0, 1). QGC's default overlap is 70 %.
+    """
+    if not (math.isfinite(altitude) and altitude > 0):
+        raise ValueError(f"altitude must be finite and > 0, got {altitude!r}")
+    if not (math.isfinite(hfov_deg) and 0.0 < hfov_deg < 180.0):
+        raise ValueError(f"hfov_deg must be in (0, 180), got {hfov_deg!r}")
+    if not (math.isfinite(side_overlap) and 0.0 <= side_overlap < 1.0):
+        raise ValueError(f"side_overlap must be in [0, 1), got {side_overlap!r}")
+    width = 2.0 * altitude * math.tan(math.radians(hfov_deg) / 2.0)
+    return width * (1.0 - side_overlap)
+
+
+def _cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def convexity_problem(vertices: Sequence[tuple[float, float]]) -> str | None:
+    """None if ``vertices`` (either winding) form a strictly convex simple
+    polygon; otherwise what is wrong with it, in words."""
+    n = len(vertices)
+    if n < 3:
+        return f"a polygon needs at least 3 vertices, got {n}"
+    if not all(math.isfinite(c) for v in vertices for c in v):
+        return "vertices must be finite"
+    for i in range(n):
+        if vertices[i] == vertices[(i + 1) % n]:
+            return f"vertices {i + 1} and {(i + 1) % n + 1} are the same point"
+    scale = max(max(abs(c) for v in vertices for c in v), 1.0)
+    sign = 0
+    turning = 0.0
+    for i in range(n):
+        a, b, c = vertices[i - 1], vertices[i], vertices[(i + 1) % n]
+        cr = _cross(a, b, c)
+        if abs(cr) <= 1e-12 * scale * scale:
+            return f"vertex {i + 1} is collinear with its neighbours (degenerate corner)"
+        s = 1 if cr > 0 else -1
+        if sign and s != sign:
+            return f"the polygon is not convex (it turns the other way at vertex {i + 1})"
+        sign = s
+        h1 = math.atan2(b[1] - a[1], b[0] - a[0])
+        h2 = math.atan2(c[1] - b[1], c[0] - b[0])
+        turning += (h2 - h1 + math.pi) % (2 * math.pi) - math.pi
+    if abs(turning) > 2 * math.pi + 1e-6:
+        return "the polygon is not convex (its edges cross each other)"
+    return None
+
+
+def _sweep_frame(vertices: Sequence[tuple[float, float]]) -> tuple[tuple[float, float], tuple[float, float]]:
+    """(u, n): unit lane direction and unit cross direction for the
+    minimum-width edge, with the tie rules above. u points east (or north
+    when the edge is north-south) so results are stable."""
+    n = len(vertices)
+    best = None
+    for i in range(n):
+        a, b = vertices[i], vertices[(i + 1) % n]
+        length = math.dist(a, b)
+        ux, uy = (b[0] - a[0]) / length, (b[1] - a[1]) / length
+        if ux < -1e-12 or (abs(ux) <= 1e-12 and uy < 0):
+            ux, uy = -ux, -uy
+        # the cross direction points east, or north for east-west lanes,
+        # so lane 0 is the west (south) one, as in survey_lanes
+        nx, ny = (uy, -ux) if uy > 1e-12 else (-uy, ux)
+        cross = [v[0] * nx + v[1] * ny for v in vertices]
+        width = max(cross) - min(cross)
+        key = (round(width, 6), -round(length, 6), round(1 - abs(ux), 9), i)
+        if best is None or key < best[0]:
+            best = (key, (ux, uy), (nx, ny))
+    assert best is not None
+    return best[1], best[2]
+
+
+def _along_extent(local: Sequence[tuple[float, float]], lo: float, hi: float) -> tuple[float, float]:
+    """Along-track extent of the convex polygon (in sweep coordinates
+    (along, cross)) within the strip lo <= cross <= hi."""
+    values = [a for a, c in local if lo - 1e-9 <= c <= hi + 1e-9]
+    n = len(local)
+    for i in range(n):
+        (a0, c0), (a1, c1) = local[i], local[(i + 1) % n]
+        if c0 == c1:
+            continue
+        for c in (lo, hi):
+            t = (c - c0) / (c1 - c0)
+            if 0.0 <= t <= 1.0:
+                values.append(a0 + t * (a1 - a0))
+    return min(values), max(values)
+
+
+def alternate_order(count: int, skip: int) -> list[int]:
+    """An order to fly ``count`` neighbouring lanes (0..count-1) so that
+    consecutive lanes are at least ``skip`` lanes apart, as short as can be
+    found. ``skip`` <= 1 gives the plain order. For skip 2 and an odd count
+    this is QGC's FlyAlternateTransects (0, 2, 4, …, then back …, 3, 1) when
+    that is feasible; otherwise the lanes are flown in ``skip`` interleaved
+    passes. Small counts (≤ 9) are solved exactly. If no order reaches
+    ``skip`` (too few lanes), the one with the largest smallest gap is given.
+    """
+    if count <= 0:
+        return []
+    if skip <= 1 or count == 1:
+        return list(range(count))
+
+    def gaps(order: list[int]) -> tuple[int, int]:
+        diffs = [abs(a - b) for a, b in zip(order, order[1:])]
+        return (min(diffs), sum(diffs))
+
+    candidates: list[list[int]] = [list(range(count))]
+    groups = [list(range(r, count, skip)) for r in range(skip)]
+    snake: list[int] = []
+    for r, g in enumerate(groups):
+        snake.extend(g if r % 2 == 0 else g[::-1])
+    candidates.append(snake)
+    candidates.append([i for g in groups for i in g])
+    if count <= 9:
+        exact = _exact_order(count, skip)
+        if exact is not None:
+            candidates.append(exact)
+
+    def rank(order: list[int]) -> tuple[int, int]:
+        smallest, total = gaps(order)
+        return (0 if smallest >= skip else 1, -smallest if smallest < skip else 0) + (total,)  # type: ignore[return-value]
+
+    return min(candidates, key=rank)
+
+
+def _exact_order(count: int, skip: int) -> list[int] | None:
+    """Shortest Hamiltonian path over lanes with all jumps >= skip (DP over
+    subsets), None if there is none."""
+    full = (1 << count) - 1
+    inf = float("inf")
+    cost = [[inf] * count for _ in range(1 << count)]
+    back: dict[tuple[int, int], int] = {}
+    for i in range(count):
+        cost[1 << i][i] = 0
+    for mask in range(1 << count):
+        for last in range(count):
+            c = cost[mask][last]
+            if c == inf:
+                continue
+            for nxt in range(count):
+                if mask & (1 << nxt) or abs(nxt - last) < skip:
+                    continue
+                m2 = mask | (1 << nxt)
+                c2 = c + abs(nxt - last)
+                if c2 < cost[m2][nxt]:
+                    cost[m2][nxt] = c2
+                    back[(m2, nxt)] = last
+    end = min(range(count), key=lambda i: (cost[full][i], i))
+    if cost[full][end] == inf:
+        return None
+    order = [end]
+    mask = full
+    while len(order) < count:
+        prev = back[(mask, order[-1])]
+        mask &= ~(1 << order[-1])
+        order.append(prev)
+    order.reverse()
+    if order[0] > order[-1]:  # prefer starting from the low side
+        order.reverse()
+    return order
+
+
+def polygon_lanes(
+    vertices: Sequence[tuple[float, float]],
+    spacing: float,
+    overshoot: float,
+    start_near: tuple[float, float] | None = None,
+    turn_radius: float = 0.0,
+    alternate: bool | None = None,
+) -> list[Lane]:
+    """Lanes covering the convex polygon ``vertices`` (either winding).
+
+    Lanes run parallel to the minimum-width edge (see the note above);
+    n = ceil(width / spacing) lanes, evenly spread with the outer ones half a
+    step inside, exactly as ``survey_lanes`` (which it reproduces on a
+    rectangle). Each lane spans the polygon over its whole strip (± half a
+    step), so slanted edges are covered too, and is extended ``overshoot``
+    metres beyond both ends: a fixed wing passes ``overshoot`` ≈ its turn
+    radius (or QGC's 30 m turnaround) to turn outside the zone; a multirotor,
+    which turns in place, passes 0.
+
+    Consecutive lanes are flown in opposite directions. ``alternate``: None
+    (auto) flies alternate lanes when ``turn_radius`` > 0 and the lane step
+    is less than 2·turn_radius, so that every U-turn joins lanes at least
+    2R apart (``alternate_order``); True forces that ordering (needs
+    turn_radius > 0 to mean anything), False forbids it. Of the four
+    starts (either end of the order, either direction) the one whose first
+    point is nearest ``start_near`` is chosen; without it, low lane first,
+    flown forward (east, or north for a north-south lane).
+    """
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise ValueError(f"spacing must be finite and > 0, got {spacing!r}")
+    if not (math.isfinite(overshoot) and overshoot >= 0):
+        raise ValueError(f"overshoot must be finite and >= 0, got {overshoot!r}")
+    if not (math.isfinite(turn_radius) and turn_radius >= 0):
+        raise ValueError(f"turn_radius must be finite and >= 0, got {turn_radius!r}")
+    pts = [(float(x), float(y)) for x, y in vertices]
+    if start_near is not None and not all(math.isfinite(c) for c in start_near):
+        raise ValueError("start_near must be finite")
+    problem = convexity_problem(pts)
+    if problem is not None:
+        raise ValueError(problem)
+
+    (ux, uy), (nx, ny) = _sweep_frame(pts)
+    local = [(x * ux + y * uy, x * nx + y * ny) for x, y in pts]
+    cross_lo = min(c for _, c in local)
+    cross = max(c for _, c in local) - cross_lo
+    count = max(1, math.ceil(cross / spacing - _EPS))
+    step = cross / count
+    rows = []
+    for k in range(count):
+        c = cross_lo + (k + 0.5) * step
+        a_lo, a_hi = _along_extent(local, c - step / 2, c + step / 2)
+        rows.append((c, a_lo - overshoot, a_hi + overshoot))
+
+    skip = 1
+    if alternate is None:
+        alternate = turn_radius > 0 and step < 2 * turn_radius - 1e-9
+    if alternate and turn_radius > 0:
+        skip = max(1, math.ceil(2 * turn_radius / step - _EPS))
+    order = alternate_order(count, skip) if alternate else list(range(count))
+
+    def point(along: float, across: float) -> tuple[float, float]:
+        x = along * ux + across * nx
+        y = along * uy + across * ny
+        return (float(round(x, 9)) + 0.0, float(round(y, 9)) + 0.0)
+
+    def plan(reverse_order: bool, reverse_first: bool) -> list[Lane]:
+        seq = order[::-1] if reverse_order else order
+        lanes = []
+        for index, row in enumerate(seq):
+            c, a0, a1 = rows[row]
+            backwards = (index % 2 == 1) != reverse_first
+            a, b = (a1, a0) if backwards else (a0, a1)
+            lanes.append(Lane(index, point(a, c), point(b, c)))
+        return lanes
+
+    options = [plan(ro, rf) for ro in (False, True) for rf in (False, True)]
+    if start_near is None:
+        return options[0]
+    return min(options, key=lambda lanes: math.dist(lanes[0].start, start_near))
+
+
+def rectangle_vertices(corner1: tuple[float, float],
+                       corner2: tuple[float, float]) -> list[tuple[float, float]]:
+    """The four corners (counter-clockwise from south-west) of the
+    axis-aligned rectangle with opposite corners ``corner1``, ``corner2``."""
+    x_lo, x_hi = sorted((float(corner1[0]), float(corner2[0])))
+    y_lo, y_hi = sorted((float(corner1[1]), float(corner2[1])))
+    return [(x_lo, y_lo), (x_hi, y_lo), (x_hi, y_hi), (x_lo, y_hi)]
+
+
+def min_lane_gap(lanes: Sequence[Lane]) -> float:
+    """Smallest distance between consecutive lanes' lines (m): each U-turn
+    joins two lanes this far apart at least. inf for fewer than 2 lanes."""
+    gaps = []
+    for a, b in zip(lanes, lanes[1:]):
+        dx, dy = a.end[0] - a.start[0], a.end[1] - a.start[1]
+        norm = math.hypot(dx, dy)
+        gaps.append(abs(_cross(a.start, a.end, b.start)) / norm if norm else math.dist(a.end, b.start))
+    return min(gaps, default=math.inf)
+
+
+def _reindex(lanes: Sequence[Lane]) -> list[Lane]:
+    return [Lane(i, lane.start, lane.end) for i, lane in enumerate(lanes)]
+
+
+def _reverse(lanes: Sequence[Lane]) -> list[Lane]:
+    """The same lanes flown the other way round (last lane first, each lane
+    flipped): still a valid boustrophedon."""
+    return [Lane(i, lane.end, lane.start) for i, lane in enumerate(reversed(lanes))]
+
+
+def split_lanes(lanes: Sequence[Lane], k: int) -> list[list[Lane]]:
+    """Cut ``lanes`` (in flying order) into ``k`` contiguous groups whose
+    path lengths (``lanes_length``, hops inside a group included) are as
+    even as possible: the longest group is as short as it can be (exact DP).
+    Each group is re-indexed from 0 (its own flying order). With fewer
+    lanes than ``k``, only len(lanes) non-empty groups are returned.
+
+    For a plain boustrophedon, contiguous groups are contiguous strips of
+    the zone; for an alternate-lane order they interleave, so split a plain
+    order and let each aircraft re-plan its strip if it needs alternation.
+    """
+    if k < 1:
+        raise ValueError(f"k must be >= 1, got {k!r}")
+    n = len(lanes)
+    if n == 0:
+        return []
+    k = min(k, n)
+    lengths = [lane.length for lane in lanes]
+    hops = [math.dist(a.end, b.start) for a, b in zip(lanes, lanes[1:])]
+    prefix = [0.0]
+    for length in lengths:
+        prefix.append(prefix[-1] + length)
+    hop_prefix = [0.0]
+    for h in hops:
+        hop_prefix.append(hop_prefix[-1] + h)
+
+    def cost(i: int, j: int) -> float:  # lanes i..j-1
+        return prefix[j] - prefix[i] + hop_prefix[j - 1] - hop_prefix[i]
+
+    inf = math.inf
+    best = [[inf] * (n + 1) for _ in range(k + 1)]
+    cut = [[0] * (n + 1) for _ in range(k + 1)]
+    best[0][0] = 0.0
+    for g in range(1, k + 1):
+        for j in range(g, n + 1):
+            for i in range(g - 1, j):
+                value = max(best[g - 1][i], cost(i, j))
+                if value < best[g][j] - 1e-9:
+                    best[g][j], cut[g][j] = value, i
+    bounds = [n]
+    for g in range(k, 0, -1):
+        bounds.append(cut[g][bounds[-1]])
+    bounds.reverse()
+    return [_reindex(lanes[bounds[g]:bounds[g + 1]]) for g in range(k)]
+
+
+def survey_time(lanes: Sequence[Lane], speed: float,
+                start: tuple[float, float] | None = None) -> float:
+    """Estimated seconds to fly ``lanes`` at ``speed`` m/s, from ``start``
+    (a straight transit to the first lane) when given: (transit +
+    ``lanes_length``) / speed. A lower bound, like ``lanes_length``."""
+    if not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed must be finite and > 0, got {speed!r}")
+    if not lanes:
+        return 0.0
+    transit = math.dist(start, lanes[0].start) if start is not None else 0.0
+    return (transit + lanes_length(lanes)) / speed
+
+
+@dataclass(frozen=True)
+class SplitPlan:
+    """How a zone's lanes are shared: ``groups[i]`` is flown by aircraft
+    ``aircraft[i]`` (an index into the ``starts``/``speeds`` given), oriented
+    to start at the end nearer it; ``finish`` is the estimated time (s) the
+    last one is done."""
+
+    groups: tuple[tuple[Lane, ...], ...]
+    aircraft: tuple[int, ...]
+    finish: float
+
+
+def plan_split(lanes: Sequence[Lane], starts: Sequence[tuple[float, float]],
+               speeds: Sequence[float], k: int | None = None) -> SplitPlan:
+    """Share ``lanes`` among ``k`` (default: all) of the aircraft standing at
+    ``starts`` with cruise ``speeds``: split them with ``split_lanes``, then
+    give groups to aircraft so that the last finishes earliest (every
+    assignment tried for up to 7 aircraft, greedy beyond), each group flown
+    from whichever end is nearer its aircraft. Time includes the transit
+    from the aircraft's position. Pure."""
+    if len(starts) != len(speeds) or not starts:
+        raise ValueError("starts and speeds must be non-empty and of equal length")
+    k = len(starts) if k is None else k
+    if not 1 <= k <= len(starts):
+        raise ValueError(f"k must be in 1..{len(starts)}, got {k!r}")
+    groups = split_lanes(lanes, k)
+    if not groups:
+        return SplitPlan((), (), 0.0)
+
+    def oriented(group: list[Lane], who: int) -> tuple[list[Lane], float]:
+        forward, backward = group, _reverse(group)
+        t1 = survey_time(forward, speeds[who], starts[who])
+        t2 = survey_time(backward, speeds[who], starts[who])
+        return (forward, t1) if t1 <= t2 else (backward, t2)
+
+    import itertools
+    n_ac = len(starts)
+    best: tuple[float, tuple[int, ...]] | None = None
+    if n_ac <= 7:
+        for combo in itertools.permutations(range(n_ac), len(groups)):
+            finish = max(oriented(g, who)[1] for g, who in zip(groups, combo))
+            if best is None or finish < best[0] - 1e-9:
+                best = (finish, combo)
+    else:
+        free = set(range(n_ac))
+        chosen = []
+        for g in sorted(range(len(groups)), key=lambda i: -lanes_length(groups[i])):
+            who = min(free, key=lambda w: (oriented(groups[g], w)[1], w))
+            free.discard(who)
+            chosen.append((g, who))
+        combo = tuple(who for _, who in sorted(chosen))
+        best = (max(oriented(g, who)[1] for g, who in zip(groups, combo)), combo)
+    assert best is not None
+    finish, combo = best
+    flown = tuple(tuple(oriented(g, who)[0]) for g, who in zip(groups, combo))
+    return SplitPlan(flown, tuple(combo), finish)
+
+
+def should_split(lanes: Sequence[Lane], starts: Sequence[tuple[float, float]],
+                 speeds: Sequence[float], min_gain: float = 0.0) -> int:
+    """How many of the aircraft at ``starts`` should share the zone: the
+    smallest k whose ``plan_split`` finishes at least ``min_gain`` seconds
+    sooner than every smaller k (k = 1: the best single aircraft). Returns 1
+    when splitting does not pay (short zone, helpers far away)."""
+    best_k, best_t = 1, plan_split(lanes, starts, speeds, 1).finish
+    for k in range(2, min(len(starts), len(lanes)) + 1):
+        t = plan_split(lanes, starts, speeds, k).finish
+        if t < best_t - min_gain:
+            best_k, best_t = k, t
+    return best_k

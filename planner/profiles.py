@@ -57,6 +57,17 @@ class AutopilotProfile:
         """Back to the planned altitude after an advisory."""
         return self.change_altitude(sysid, altitude, home_amsl)
 
+    def land(self, sysid: int) -> list[CommandTransaction]:
+        """Land now: a fixed wing through its mission's DO_LAND_START sequence
+        (ArduPlane has no LAND mode), a multirotor where it is."""
+        if self.name == "ArduCopter":
+            return [self.set_mode(sysid, 9)]   # LAND
+        return [self._cmd(sysid, MAV.MAV_CMD_DO_LAND_START)]
+
+    def clear_battery_failure(self, sysid: int) -> CommandTransaction:
+        return self._cmd(sysid, MAV.MAV_CMD_INJECT_FAILURE,
+                         MAV.FAILURE_UNIT_SYSTEM_BATTERY, MAV.FAILURE_TYPE_OK, 0)
+
     def inject_battery_failure(self, sysid: int) -> CommandTransaction:
         return self._cmd(sysid, MAV.MAV_CMD_INJECT_FAILURE,
                          MAV.FAILURE_UNIT_SYSTEM_BATTERY, MAV.FAILURE_TYPE_OFF, 0)

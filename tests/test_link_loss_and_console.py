@@ -16,10 +16,11 @@ def test_silent_aircraft_is_declared_dead_and_backup_resumes_its_task(processes,
     mission = load_mission(ROOT / "missions" / "two-planes.xml")
     port = free_udp_port()
     h = mission.home
-    # sysid 1 goes silent at SITL time 105 s, in the middle of its survey.
+    # sysid 1 goes silent at SITL time 105 s, in the middle of its survey,
+    # for 40 s: it flies its GCS failsafe meanwhile and then comes back.
     processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
                     "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}",
-                    "--api-port-base", "0", "--fault", "105:1:link")
+                    "--api-port-base", "0", "--fault", "105:1:link:40")
     planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--interactive",
                               "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
                               "--out", str(tmp_path), "--max-duration", "900",
@@ -43,12 +44,75 @@ def test_silent_aircraft_is_declared_dead_and_backup_resumes_its_task(processes,
     out = "".join(lines)
     assert planner.returncode == 0, out[-3000:]
     summary = json.loads((tmp_path / "two-planes-run.json").read_text())
-    assert summary["aircraft"]["near"]["status"] == "DEAD"
     assert "no heartbeat" in summary["aircraft"]["near"]["death_reason"]
     task = summary["tasks"]["zone"]
     assert task["status"] == "DONE" and task["flown_by"] == ["near", "far"]
     takeover = [e for e in summary["timeline"] if e["kind"] == "takeover"]
     assert takeover and takeover[0]["subject"] == "far"
+    # back on the air and healthy: DEAD -> ALIVE at its standby point
+    near = [e["text"] for e in summary["timeline"] if e["subject"] == "near" and e["kind"] == "status"]
+    assert any(t.startswith("DEAD -> ALIVE") for t in near), near
+    assert summary["aircraft"]["near"]["status"] == "ALIVE"
     # the console answered: a status table, and a clear word for a bad name
     assert "aircraft   sysid  status" in out
     assert "no aircraft named 'nobody'" in out
+
+
+def test_killed_aircraft_lands_and_comes_back_when_revived(processes, tmp_path):
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    port = free_udp_port()
+    h = mission.home
+    processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
+                    "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0")
+    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml",
+                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
+                              "--event", "75:kill:near", "--event", "170:revive:near",
+                              "--out", str(tmp_path), "--max-duration", "900")
+    out, _ = planner.communicate(timeout=240)
+    assert planner.returncode == 0, out[-3000:]
+    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
+    events = [(e["kind"], e["subject"], e["text"]) for e in summary["timeline"]]
+    near = [t for k, s, t in events if s == "near" and k == "status"]
+    assert near[-2].startswith("WORKING -> DEAD") and near[-1].startswith("DEAD -> ALIVE"), near
+    # it had landed and disarmed before the revival took it up again
+    texts = [t for k, s, t in events if s == "near" and k == "vehicle"]
+    i_disarmed = texts.index("on ground, disarmed")
+    assert any("takeoff" in t for t in texts[i_disarmed:])
+    assert summary["tasks"]["zone"]["flown_by"] == ["near", "far"]
+
+
+def test_quit_leaves_the_working_aircraft_loitering(processes, tmp_path):
+    import subprocess
+    from pymavlink import mavutil
+    port = free_udp_port()
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    h = mission.home
+    processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
+                    "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0")
+    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--interactive",
+                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
+                              "--out", str(tmp_path), stdin=subprocess.PIPE)
+    lines = []
+    for line in planner.stdout:
+        lines.append(line)
+        if " start " in line and "near" in line:     # its survey mission was accepted
+            planner.stdin.write("quit\n")
+            planner.stdin.flush()
+            break
+    out, _ = planner.communicate(timeout=60)
+    out = "".join(lines) + out
+    assert planner.returncode == 1, out[-2000:]       # not every task done: not a success
+    assert "quit: left loitering" in out
+    log = mavutil.mavlink_connection(str(tmp_path / "two-planes.tlog"), dialect="ardupilotmega")
+    loiter_sent = loiter_acked = False
+    while True:
+        m = log.recv_match(type=["COMMAND_LONG", "COMMAND_ACK"])
+        if m is None:
+            break
+        if (m.get_type() == "COMMAND_LONG" and m.get_srcSystem() == 255 and m.target_system == 1
+                and m.command == 176 and m.param2 == 12):        # DO_SET_MODE ArduPlane LOITER
+            loiter_sent = True
+        elif m.get_type() == "COMMAND_ACK" and loiter_sent and m.get_srcSystem() == 1 \
+                and m.command == 176:
+            loiter_acked = m.result == 0
+    assert loiter_sent and loiter_acked

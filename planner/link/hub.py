@@ -164,6 +164,10 @@ class Hub:
         self._reap()
         return await fut
 
+    def in_flight(self, kind: type) -> int:
+        """How many transactions of this kind are still running."""
+        return sum(1 for txn, _ in self._active if isinstance(txn, kind) and not txn.done)
+
     def _reap(self) -> None:
         still = []
         for txn, fut in self._active:

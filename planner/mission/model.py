@@ -52,6 +52,34 @@ class AircraftType(str, Enum):
     MULTIROTOR = "multirotor"
 
 
+class Objective(str, Enum):
+    """What the allocation minimises (``<settings objective=...>``).
+
+    MINISUM: the sum of the aircraft's times (total flying effort).
+    MINIMAX: the time the last task is done (the makespan). A str enum, so
+    ``mission.objective == "minisum"`` holds.
+    """
+
+    MINISUM = "minisum"
+    MINIMAX = "minimax"
+
+
+# Flight time (s) at cruise on a full battery when <aircraft> gives no
+# ``endurance``; and the fraction of it kept to come back and land.
+DEFAULT_ENDURANCE: Mapping[AircraftType, float] = {
+    AircraftType.FIXED_WING: 1500.0,
+    AircraftType.MULTIROTOR: 1200.0,
+}
+DEFAULT_RESERVE = 0.2
+
+# Capabilities an aircraft has by its type alone: its type name, and "hover"
+# for a multirotor. ``capabilities="camera"`` adds to these.
+IMPLIED_CAPABILITIES: Mapping[AircraftType, frozenset[str]] = {
+    AircraftType.FIXED_WING: frozenset({"fixedwing"}),
+    AircraftType.MULTIROTOR: frozenset({"multirotor", "hover"}),
+}
+
+
 @dataclass(frozen=True)
 class Home:
     """Geodetic origin of the local frame (degrees; alt in metres AMSL)."""
@@ -108,6 +136,12 @@ class AircraftSpec:
 
     ``sysid`` is its MAVLink system id, which is how the planner finds it on
     the wire; ``standby`` names the waypoint it circles when idle.
+
+    ``capabilities``: what it carries or can do beyond its type (free
+    words such as "camera", "lidar"); see :attr:`all_capabilities`.
+    ``endurance``: seconds of flight at cruise on a full battery; None
+    means the type's default (``DEFAULT_ENDURANCE``; the reader always
+    fills it in). ``reserve``: fraction of the battery kept to return.
     """
 
     name: str
@@ -117,15 +151,43 @@ class AircraftSpec:
     cruise_speed: float
     color: str
     line: int = 0
+    capabilities: frozenset[str] = frozenset()
+    endurance: float | None = None
+    reserve: float = DEFAULT_RESERVE
+
+    @property
+    def all_capabilities(self) -> frozenset[str]:
+        """Declared capabilities plus those implied by the type
+        (``IMPLIED_CAPABILITIES``)."""
+        return self.capabilities | IMPLIED_CAPABILITIES[self.type]
+
+    @property
+    def full_endurance(self) -> float:
+        """Seconds of flight at cruise on a full battery."""
+        return self.endurance if self.endurance is not None else DEFAULT_ENDURANCE[self.type]
+
+    def usable_time(self, battery: float = 1.0) -> float:
+        """Seconds of cruise flight left to spend on tasks with ``battery``
+        (fraction 0..1 of a full charge, e.g. BATTERY_STATUS
+        battery_remaining / 100) once the reserve is kept:
+        full_endurance × max(0, battery − reserve)."""
+        return self.full_endurance * max(0.0, min(battery, 1.0) - self.reserve)
 
 
 @dataclass(frozen=True)
 class SurveyTask:
-    """Survey an axis-aligned rectangle given by two opposite corner
-    waypoints, by parallel lanes ``spacing`` metres apart.
+    """Survey a zone by parallel lanes ``spacing`` metres apart.
+
+    The zone is either the axis-aligned rectangle with opposite corner
+    waypoints ``corner1`` and ``corner2``, or (``vertices`` non-empty) the
+    convex polygon through those waypoints, in which case ``corner1`` and
+    ``corner2`` are "" (use :attr:`is_polygon` or :meth:`Mission.zone`).
 
     ``priority``: higher is more urgent. ``altitude`` None means the
-    mission's cruise altitude.
+    mission's cruise altitude. When the file gave a sensor footprint,
+    ``hfov`` (degrees) and ``side_overlap`` say so and ``spacing`` is the
+    one computed from them at the survey altitude. ``needs``: capabilities
+    the aircraft must have beyond being of ``aircraft_type``.
     """
 
     name: str
@@ -136,6 +198,48 @@ class SurveyTask:
     aircraft_type: AircraftType
     altitude: float | None
     line: int = 0
+    vertices: tuple[str, ...] = ()
+    hfov: float | None = None
+    side_overlap: float | None = None
+    needs: frozenset[str] = frozenset()
+
+    @property
+    def is_polygon(self) -> bool:
+        return bool(self.vertices)
+
+    @property
+    def zone_waypoints(self) -> tuple[str, ...]:
+        """The waypoint names defining the zone (polygon vertices, or the
+        two corners)."""
+        return self.vertices if self.vertices else (self.corner1, self.corner2)
+
+
+@dataclass(frozen=True)
+class InspectTask:
+    """Go to waypoint ``point`` and hover there (a multirotor; a fixed wing
+    would circle it) for ``duration`` seconds, e.g. to look at a structure.
+
+    ``altitude`` None means the waypoint's own altitude. ``needs`` as for
+    :class:`SurveyTask`.
+    """
+
+    name: str
+    point: str
+    duration: float
+    priority: float
+    aircraft_type: AircraftType = AircraftType.MULTIROTOR
+    needs: frozenset[str] = frozenset()
+    altitude: float | None = None
+    line: int = 0
+
+
+MissionTask = SurveyTask | InspectTask
+
+
+def can_do(spec: AircraftSpec, task: MissionTask) -> bool:
+    """Whether aircraft ``spec`` can do ``task``: it is of the task's
+    ``aircraft_type`` and has every capability in the task's ``needs``."""
+    return spec.type == task.aircraft_type and task.needs <= spec.all_capabilities
 
 
 @dataclass(frozen=True)
@@ -164,14 +268,16 @@ class Mission:
 
     ``waypoints`` keeps file order; it is excluded from the hash (a mapping
     is not hashable) but not from equality. ``source`` is the file it came
-    from, for messages.
+    from, for messages. ``tasks`` holds every task in file order, surveys
+    and inspections mixed: check ``isinstance(task, SurveyTask)`` before
+    reading ``corner1`` (or use :attr:`surveys`).
     """
 
     name: str
     home: Home
     waypoints: Mapping[str, Waypoint] = field(hash=False)
     aircraft: tuple[AircraftSpec, ...]
-    tasks: tuple[SurveyTask, ...]
+    tasks: tuple[SurveyTask | InspectTask, ...]
     cruise_altitude: float
     loiter_radius: float
     launch_interval: float
@@ -181,6 +287,40 @@ class Mission:
     landing_touchdown: str | None
     tcas: TcasSettings
     source: str
+    objective: Objective = Objective.MINISUM
+
+    @property
+    def surveys(self) -> tuple[SurveyTask, ...]:
+        return tuple(t for t in self.tasks if isinstance(t, SurveyTask))
+
+    @property
+    def inspections(self) -> tuple[InspectTask, ...]:
+        return tuple(t for t in self.tasks if isinstance(t, InspectTask))
+
+    def can_do(self, spec: AircraftSpec, task: SurveyTask | InspectTask) -> bool:
+        """Whether aircraft ``spec`` can do ``task`` (type and needs); see
+        :func:`can_do`."""
+        return can_do(spec, task)
+
+    def zone(self, task: SurveyTask) -> tuple[tuple[float, float], ...]:
+        """The survey zone as polygon vertices in local metres: the polygon's
+        waypoints in file order, or the rectangle's four corners
+        counter-clockwise from south-west. Feed it to
+        ``planner.coverage.polygon_lanes``."""
+        if task.vertices:
+            return tuple(self.waypoint(v).xy for v in task.vertices)
+        a, b = self.waypoint(task.corner1), self.waypoint(task.corner2)
+        x_lo, x_hi = sorted((a.x, b.x))
+        y_lo, y_hi = sorted((a.y, b.y))
+        return ((x_lo, y_lo), (x_hi, y_lo), (x_hi, y_hi), (x_lo, y_hi))
+
+    def task_point(self, task: SurveyTask | InspectTask) -> tuple[float, float]:
+        """A representative point of the task (m): the inspected waypoint,
+        or the centroid of the survey zone's vertices."""
+        if isinstance(task, InspectTask):
+            return self.waypoint(task.point).xy
+        pts = self.zone(task)
+        return (sum(p[0] for p in pts) / len(pts), sum(p[1] for p in pts) / len(pts))
 
     def waypoint(self, name: str) -> Waypoint:
         """The waypoint called ``name``; KeyError if none (a validated
@@ -206,7 +346,7 @@ class Mission:
                 return spec
         return None
 
-    def task_named(self, name: str) -> SurveyTask:
+    def task_named(self, name: str) -> SurveyTask | InspectTask:
         """The task called ``name``; KeyError if none."""
         for task in self.tasks:
             if task.name == name:

@@ -12,8 +12,9 @@ user fixes a file in one go:
 3. the XSD schema (``schema/mission.xsd``): structure, required attributes,
    number syntax, enums, sysid range;
 4. what a schema cannot say: finite numbers, positive values, unique names
-   and sysids, waypoint references, non-degenerate rectangles, tasks that
-   some aircraft of the fleet can do.
+   and sysids, waypoint references, non-degenerate rectangles, convex
+   polygons, exactly one zone form and one spacing form per survey, tasks
+   that some aircraft of the fleet can do (type and capabilities).
 
 Pass 4 runs even when pass 3 failed, on whatever could be read, so schema
 and semantic problems come out together.
@@ -31,12 +32,17 @@ from types import MappingProxyType
 
 from lxml import etree
 
+from planner.coverage import convexity_problem, spacing_from_footprint
 from planner.errors import MissionFileError, Problem
 from planner.mission.model import (
+    DEFAULT_ENDURANCE,
+    DEFAULT_RESERVE,
     AircraftSpec,
     AircraftType,
     Home,
+    InspectTask,
     Mission,
+    Objective,
     SurveyTask,
     TcasSettings,
     Waypoint,
@@ -54,6 +60,9 @@ DEFAULT_LOITER_RADIUS = 60.0
 DEFAULT_LAUNCH_INTERVAL = 10.0
 DEFAULT_HEARTBEAT_TIMEOUT = 5.0
 DEFAULT_PRIORITY_WEIGHT = 60.0
+DEFAULT_OBJECTIVE = Objective.MINISUM
+# A <survey hfov=...> without side_overlap gets QGroundControl's default.
+DEFAULT_SIDE_OVERLAP = 0.70
 
 _XS_DOUBLE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|[+-]?INF|NaN")
 _CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]")
@@ -276,13 +285,17 @@ class _Builder:
         home = self._home(root.find("home"))
         settings = self._settings(root.find("settings"))
         tcas = self._tcas(root.find("tcas"))
+        objective = self._objective(root.find("settings"))
         waypoints = self._waypoints(root.findall("waypoints/waypoint"))
         aircraft = self._fleet(root.findall("fleet/aircraft"), waypoints)
         landing = self._landing(root.find("landing"), waypoints)
-        tasks = self._tasks(root.findall("tasks/survey"), waypoints, aircraft)
+        cruise = settings["cruise_altitude"] if settings is not None else None
+        tasks = self._tasks([el for el in root.findall("tasks/*") if el.tag in ("survey", "inspect")],
+                            waypoints, aircraft, cruise)
         name = root.get("name")
         if (self.problems or self.syntax_problems or home is None or settings is None
-                or tcas is None or name is None or None in aircraft or None in tasks):
+                or tcas is None or name is None or None in aircraft or None in tasks
+                or objective is None):
             return None
         return Mission(
             name=" ".join(name.split()),
@@ -299,6 +312,7 @@ class _Builder:
             landing_touchdown=landing[1],
             tcas=tcas,
             source=self.file,
+            objective=objective,
         )
 
     def _home(self, el: etree._Element | None) -> Home | None:
@@ -332,6 +346,15 @@ class _Builder:
         if any(v is None for v in values.values()):
             return None
         return values  # type: ignore[return-value]
+
+    def _objective(self, el: etree._Element | None) -> Objective | None:
+        raw = el.get("objective") if el is not None else None
+        if raw is None:
+            return DEFAULT_OBJECTIVE
+        try:
+            return Objective(raw)
+        except ValueError:
+            return None  # the schema's enumeration reports it
 
     def _tcas(self, el: etree._Element | None) -> TcasSettings | None:
         base = TcasSettings()
@@ -401,11 +424,22 @@ class _Builder:
             standby = self._ref(el, "standby", waypoints, "standby")
             speed = self._num(el, "cruise_speed")
             self._check(el, "cruise_speed", speed, speed is not None and speed > 0, "> 0 m/s")
-            if None in (name, sysid, kind, standby, speed):
+            endurance = self._num(el, "endurance")
+            self._check(el, "endurance", endurance, endurance is not None and endurance > 0,
+                        "> 0 s of flight on a full battery")
+            reserve = self._num(el, "reserve", DEFAULT_RESERVE)
+            self._check(el, "reserve", reserve, reserve is not None and 0.0 <= reserve < 1.0,
+                        "a fraction of the battery in [0, 1)")
+            capabilities = frozenset((el.get("capabilities") or "").split())
+            if None in (name, sysid, kind, standby, speed, reserve) or (
+                    el.get("endurance") is not None and endurance is None):
                 fleet.append(None)
                 continue
+            if endurance is None:
+                endurance = DEFAULT_ENDURANCE[kind]  # type: ignore[index]
             color = el.get("color") or default_color(name, index)  # type: ignore[arg-type]
-            fleet.append(AircraftSpec(name, sysid, kind, standby, speed, color, line))  # type: ignore[arg-type]
+            fleet.append(AircraftSpec(name, sysid, kind, standby, speed, color, line,  # type: ignore[arg-type]
+                                      capabilities, endurance, reserve))  # type: ignore[arg-type]
         return fleet
 
     def _landing(self, el: etree._Element | None,
@@ -419,13 +453,10 @@ class _Builder:
         return (approach, touchdown)
 
     def _tasks(self, elements: list[etree._Element], waypoints: dict[str, Waypoint],
-               fleet: list[AircraftSpec | None]) -> list[SurveyTask | None]:
-        tasks: list[SurveyTask | None] = []
+               fleet: list[AircraftSpec | None],
+               cruise_altitude: float | None) -> list[SurveyTask | InspectTask | None]:
+        tasks: list[SurveyTask | InspectTask | None] = []
         names: dict[str, int] = {}
-        fleet_types = {spec.type for spec in fleet if spec is not None}
-        # Types of aircraft that could not be read still count: do not claim
-        # "no aircraft can do it" because of an unrelated error.
-        unread_types = any(spec is None for spec in fleet)
         for el in elements:
             line = el.sourceline or 0
             name = el.get("name")
@@ -434,33 +465,170 @@ class _Builder:
                     self._add(el, f"duplicate task name {name!r} (first declared at line {names[name]})")
                 else:
                     names[name] = line
-            c1 = self._ref(el, "corner1", waypoints, "corner1")
-            c2 = self._ref(el, "corner2", waypoints, "corner2")
-            spacing = self._num(el, "spacing")
-            self._check(el, "spacing", spacing, spacing is not None and spacing > 0, "> 0 m")
-            priority = self._num(el, "priority")
-            altitude = self._num(el, "altitude")
-            self._check(el, "altitude", altitude, altitude is not None and altitude > 0,
-                        "> 0 m above home")
-            if c1 in waypoints and c2 in waypoints:
-                a, b = waypoints[c1], waypoints[c2]  # type: ignore[index]
-                width, height = abs(b.x - a.x), abs(b.y - a.y)
-                if width == 0 or height == 0:  # NaN compares False: skipped
-                    self._add(el, f"{self._what(el)}: corners {c1!r} and {c2!r} give a degenerate "
-                                  f"rectangle ({width:g} m x {height:g} m); they must differ in both x and y")
-            kind = self._type(el, "aircraft_type")
-            # An empty fleet is the schema's to report, not every task's.
-            if kind is not None and fleet and kind not in fleet_types and not unread_types:
-                self._add(el, f"{self._what(el)}: no aircraft in the fleet can do it "
-                              f"(it needs a {kind.value} aircraft; the fleet has "
-                              f"{', '.join(sorted(t.value for t in fleet_types)) or 'none'})")
-            if None in (name, c1, c2, spacing, priority, kind) or (
-                    el.get("altitude") is not None and altitude is None):
-                tasks.append(None)
-                continue
-            tasks.append(SurveyTask(name, c1, c2, spacing, priority, kind,  # type: ignore[arg-type]
-                                    altitude, line))
+            if el.tag == "survey":
+                tasks.append(self._survey(el, name, waypoints, fleet, cruise_altitude))
+            else:
+                tasks.append(self._inspect(el, name, waypoints, fleet))
         return tasks
+
+    def _capable(self, el: etree._Element, kind: AircraftType | None, needs: frozenset[str],
+                 fleet: list[AircraftSpec | None]) -> None:
+        """Report a task no aircraft of the fleet can do (wrong type, or
+        missing capabilities)."""
+        # Aircraft that could not be read still count: do not claim "no
+        # aircraft can do it" because of an unrelated error. An empty fleet
+        # is the schema's to report, not every task's.
+        if kind is None or not fleet or any(spec is None for spec in fleet):
+            return
+        specs = [spec for spec in fleet if spec is not None]
+        fleet_types = {spec.type for spec in specs}
+        if kind not in fleet_types:
+            self._add(el, f"{self._what(el)}: no aircraft in the fleet can do it "
+                          f"(it needs a {kind.value} aircraft; the fleet has "
+                          f"{', '.join(sorted(t.value for t in fleet_types)) or 'none'})")
+            return
+        of_type = [spec for spec in specs if spec.type is kind]
+        if not any(needs <= spec.all_capabilities for spec in of_type):
+            have = set().union(*(spec.all_capabilities for spec in of_type))
+            lacking = sorted(needs - have)
+            detail = (f"no {kind.value} aircraft has {', '.join(lacking)}" if lacking else
+                      f"no single {kind.value} aircraft has all of them")
+            self._add(el, f"{self._what(el)}: no aircraft in the fleet can do it "
+                          f"(it needs a {kind.value} aircraft with {', '.join(sorted(needs))}; "
+                          f"{detail})")
+
+    def _survey(self, el: etree._Element, name: str | None, waypoints: dict[str, Waypoint],
+                fleet: list[AircraftSpec | None],
+                cruise_altitude: float | None) -> SurveyTask | None:
+        what = self._what(el)
+        bad = False
+        # -- the zone: corner1 + corner2, or vertices
+        vertex_names = tuple((el.get("vertices") or "").split())
+        has_vertices = el.get("vertices") is not None
+        has_corner = el.get("corner1") is not None or el.get("corner2") is not None
+        c1 = self._ref(el, "corner1", waypoints, "corner1")
+        c2 = self._ref(el, "corner2", waypoints, "corner2")
+        if has_vertices and has_corner:
+            self._add(el, f"{what}: give either corner1 and corner2 (a rectangle) or vertices "
+                          "(a convex polygon), not both")
+            bad = True
+        elif has_vertices:
+            bad = not self._polygon(el, vertex_names, waypoints) or bad
+        elif (c1 is None) != (c2 is None):
+            missing = "corner2" if c2 is None else "corner1"
+            self._add(el, f"{what}: {missing} is missing (a rectangle needs corner1 and corner2)")
+            bad = True
+        elif c1 is None:
+            self._add(el, f"{what}: no zone given; set corner1 and corner2 (a rectangle) or "
+                          "vertices=\"A B C ...\" (a convex polygon of waypoints)")
+            bad = True
+        elif c1 in waypoints and c2 in waypoints:
+            a, b = waypoints[c1], waypoints[c2]  # type: ignore[index]
+            width, height = abs(b.x - a.x), abs(b.y - a.y)
+            if width == 0 or height == 0:  # NaN compares False: skipped
+                self._add(el, f"{what}: corners {c1!r} and {c2!r} give a degenerate "
+                              f"rectangle ({width:g} m x {height:g} m); they must differ in both x and y")
+        # -- altitude, then the lane spacing: spacing, or hfov (+ side_overlap)
+        altitude = self._num(el, "altitude")
+        self._check(el, "altitude", altitude, altitude is not None and altitude > 0,
+                    "> 0 m above home")
+        spacing = self._num(el, "spacing")
+        self._check(el, "spacing", spacing, spacing is not None and spacing > 0, "> 0 m")
+        hfov = self._num(el, "hfov")
+        self._check(el, "hfov", hfov, hfov is not None and 0 < hfov < 180, "in (0, 180) degrees")
+        overlap = self._num(el, "side_overlap")
+        self._check(el, "side_overlap", overlap, overlap is not None and 0 <= overlap < 1,
+                    "a fraction in [0, 1)")
+        given_spacing = el.get("spacing") is not None
+        given_footprint = el.get("hfov") is not None
+        if given_spacing and (given_footprint or el.get("side_overlap") is not None):
+            self._add(el, f"{what}: give either spacing or a sensor footprint (hfov, side_overlap), "
+                          "not both")
+            bad = True
+        elif not given_spacing and not given_footprint:
+            if el.get("side_overlap") is not None:
+                self._add(el, f"{what}: side_overlap needs hfov (the camera's horizontal field of view)")
+            else:
+                self._add(el, f"{what}: no lane spacing; set spacing (m) or a sensor footprint "
+                              "with hfov (degrees) and optionally side_overlap")
+            bad = True
+        elif given_footprint:
+            alt = altitude if el.get("altitude") is not None else cruise_altitude
+            if overlap is None and el.get("side_overlap") is None:
+                overlap = DEFAULT_SIDE_OVERLAP
+            try:
+                spacing = spacing_from_footprint(alt, hfov, overlap)  # type: ignore[arg-type]
+            except (TypeError, ValueError):
+                spacing = None  # a bad number, already reported
+        # -- who can do it
+        priority = self._num(el, "priority")
+        kind = self._type(el, "aircraft_type")
+        needs = frozenset((el.get("needs") or "").split())
+        self._capable(el, kind, needs, fleet)
+        if bad or None in (name, spacing, priority, kind) or (
+                el.get("altitude") is not None and altitude is None):
+            return None
+        if vertex_names:
+            c1 = c2 = ""
+        return SurveyTask(name, c1, c2, spacing, priority, kind,  # type: ignore[arg-type]
+                          altitude, el.sourceline or 0, vertex_names,
+                          hfov if given_footprint else None,
+                          overlap if given_footprint else None, needs)
+
+    def _polygon(self, el: etree._Element, vertex_names: tuple[str, ...],
+                 waypoints: dict[str, Waypoint]) -> bool:
+        what = self._what(el)
+        if len(vertex_names) < 3:
+            self._add(el, f"{what}: a polygon needs at least 3 vertices, got {len(vertex_names)}")
+            return False
+        seen: set[str] = set()
+        ok = True
+        for v in vertex_names:
+            if v in seen:
+                self._add(el, f"{what}: vertex waypoint {v!r} is listed twice")
+                ok = False
+            seen.add(v)
+            if v not in waypoints:
+                hint = difflib.get_close_matches(v, list(waypoints), n=1)
+                suffix = f" (did you mean {hint[0]!r}?)" if hint else ""
+                self._add(el, f"{what}: vertex waypoint {v!r} is not declared{suffix}")
+                ok = False
+        if not ok:
+            return False
+        points = [waypoints[v].xy for v in vertex_names]
+        if not all(math.isfinite(c) for p in points for c in p):
+            return False  # a bad coordinate, already reported
+        problem = convexity_problem(points)
+        if problem is not None:
+            # say it with waypoint names rather than vertex numbers
+            problem = re.sub(r"vertex (\d+)", lambda m: f"vertex {vertex_names[int(m.group(1)) - 1]!r}",
+                             problem)
+            problem = re.sub(r"vertices (\d+) and (\d+)",
+                             lambda m: f"vertices {vertex_names[int(m.group(1)) - 1]!r} and "
+                                       f"{vertex_names[int(m.group(2)) - 1]!r}", problem)
+            self._add(el, f"{what}: {problem}; a survey polygon must be convex, its vertices "
+                          "listed in order around it")
+            return False
+        return True
+
+    def _inspect(self, el: etree._Element, name: str | None, waypoints: dict[str, Waypoint],
+                 fleet: list[AircraftSpec | None]) -> InspectTask | None:
+        point = self._ref(el, "point", waypoints, "point")
+        duration = self._num(el, "duration")
+        self._check(el, "duration", duration, duration is not None and duration > 0, "> 0 s")
+        priority = self._num(el, "priority")
+        altitude = self._num(el, "altitude")
+        self._check(el, "altitude", altitude, altitude is not None and altitude > 0,
+                    "> 0 m above home")
+        kind = self._type(el, "aircraft_type") if el.get("aircraft_type") is not None \
+            else AircraftType.MULTIROTOR
+        needs = frozenset((el.get("needs") or "").split())
+        self._capable(el, kind, needs, fleet)
+        if None in (name, point, duration, priority, kind) or (
+                el.get("altitude") is not None and altitude is None):
+            return None
+        return InspectTask(name, point, duration, priority, kind, needs,  # type: ignore[arg-type]
+                           altitude, el.sourceline or 0)
 
 
 def _int_or_none(raw: str | None) -> int | None:

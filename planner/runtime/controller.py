@@ -129,6 +129,8 @@ class MissionController:
         self._spawn(self._initialise())
         try:
             await self._control_loop()
+            if self._stop.is_set():
+                await self._settle()
         finally:
             if tcas_task is not None:
                 tcas_task.cancel()
@@ -171,29 +173,32 @@ class MissionController:
                 continue
             await self._launch(ac)
 
-    async def _launch(self, ac: Aircraft) -> None:
+    async def _launch(self, ac: Aircraft) -> bool:
+        """Upload the standby mission and start it; True when accepted."""
         assert ac.profile is not None
         v = self.vehicle(ac)
+        airborne = v.airborne
         with self.phases.phase("initialisation") as sample:
             with PhaseClock.computing(sample):
-                plan = self.builder.standby(ac.spec, ac.profile, takeoff=not v.airborne)
+                plan = self.builder.standby(ac.spec, ac.profile, takeoff=not airborne)
             result = await self.upload(ac, plan)
             if not result.ok:
                 self.timeline.add(self.now(), "error", ac.name, f"standby mission upload failed: {result.detail}")
-                return
+                return False
             ac.plan = plan
             ac.planned_altitude = self._standby_altitude(ac)
-            txns = (ac.profile.launch(ac.spec.sysid) if not v.airborne
-                    else ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+            txns = (ac.profile.start_mission(ac.spec.sysid, plan.first_seq) if airborne
+                    else ac.profile.launch(ac.spec.sysid))
             failure = await self._commands(ac, txns)
         if failure:
             self.timeline.add(self.now(), "error", ac.name, f"launch failed: {failure}")
-            return
+            return False
         ac.launched = True
         sb = self.mission.waypoint(ac.spec.standby)
         self.timeline.add(self.now(), "launch", ac.name,
-                          f"mission of {len(plan)} items accepted: take off, circle {ac.spec.standby} "
-                          f"({sb.x:.0f}, {sb.y:.0f}) at {ac.planned_altitude:.0f} m")
+                          f"mission of {len(plan)} items accepted: {'fly to' if airborne else 'take off,'} "
+                          f"circle {ac.spec.standby} ({sb.x:.0f}, {sb.y:.0f}) at {ac.planned_altitude:.0f} m")
+        return True
 
     def _standby_altitude(self, ac: Aircraft) -> float:
         wp = self.mission.waypoint(ac.spec.standby)
@@ -220,6 +225,21 @@ class MissionController:
                 return
             await self.clock.sleep(CONTROL_PERIOD)
 
+    async def _settle(self) -> None:
+        """Quit cleanly: let uploads in flight finish (they end in success or
+        a clean failure, never half-way), then leave every working aircraft
+        circling where it is; idle ones already circle their standby point."""
+        deadline = self.now() + 15.0
+        while self.hub.in_flight(MissionUpload) and self.now() < deadline:
+            await self.clock.sleep(0.1)
+        holds = []
+        for ac in self.state.aircraft.values():
+            if ac.status is AircraftStatus.WORKING and ac.profile is not None:
+                self.timeline.add(self.now(), "operator", ac.name, "quit: left loitering")
+                holds.append(self._send_and_log(ac, ac.profile.set_mode(ac.spec.sysid,
+                                                                        ac.profile.loiter_mode)))
+        await asyncio.gather(*holds)
+
     def stop(self, why: str) -> None:
         self.finished_reason = why
         self._stop.set()
@@ -230,18 +250,33 @@ class MissionController:
             self.operator(ev.action, ev.aircraft)
 
     def operator(self, action: str, name: str) -> str:
-        """An operator's order (scripted or typed): the paper's "Kill AC"."""
+        """An operator's order (scripted or typed): the paper's "Kill AC",
+        a revival of a dead aircraft, or a landing."""
         ac = self.state.aircraft.get(name)
         if ac is None:
             return f"no aircraft named {name!r}"
         if ac.profile is None:
             return f"{name} (sysid {ac.spec.sysid}) is not connected yet"
+        now = self.now()
         if action == "kill":
-            self.timeline.add(self.now(), "operator", name,
-                              "Kill AC: MAV_CMD_INJECT_FAILURE (battery off) sent")
+            self.timeline.add(now, "operator", name, "Kill AC: MAV_CMD_INJECT_FAILURE (battery off) sent")
             self._spawn(self._send_and_log(ac, ac.profile.inject_battery_failure(ac.spec.sysid)))
             return f"kill sent to {name}"
-        return f"unknown action {action!r}"
+        if action == "revive":
+            if ac.status is not AircraftStatus.DEAD:
+                return f"{name} is {ac.status.value}, not DEAD"
+            ac.revive_requested = True
+            self.timeline.add(now, "operator", name, "revive: battery failure cleared (INJECT_FAILURE OK)")
+            self._spawn(self._send_and_log(ac, ac.profile.clear_battery_failure(ac.spec.sysid)))
+            return f"revive sent to {name}"
+        if action == "land":
+            if ac.status is AircraftStatus.DEAD:
+                return f"{name} is DEAD already"
+            self.timeline.add(now, "operator", name, "land: landing sequence commanded")
+            self._declare_dead(now, ac, "landed by the operator")
+            self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
+            return f"land sent to {name}"
+        return f"unknown action {action!r} (kill, revive, land)"
 
     async def _send_and_log(self, ac: Aircraft, txn: CommandTransaction) -> None:
         await self._send_all_and_log(ac, [txn])
@@ -254,22 +289,46 @@ class MissionController:
     # -- health: Algorithm 2's trigger ------------------------------------------------
     def _watch_health(self, now: float) -> None:
         for ac in self.state.aircraft.values():
-            if ac.status is AircraftStatus.DEAD or not ac.launched:
+            if not ac.launched:
                 continue
             v = self.vehicle(ac)
-            reason = ""
-            if v.battery_failing:
-                reason = f"battery {MAV.enums['MAV_BATTERY_CHARGE_STATE'][v.charge_state].name.split('_')[-1]}"
-            elif v.system_status in (MAV.MAV_STATE_CRITICAL, MAV.MAV_STATE_EMERGENCY):
-                reason = f"system status {MAV.enums['MAV_STATE'][v.system_status].name}"
-            elif now - v.heard > self.mission.heartbeat_timeout:
-                reason = f"no heartbeat for {now - v.heard:.1f} s"
-            elif ac.status is not AircraftStatus.UNSTARTED and v.has_position and not v.airborne:
-                reason = "landed away from the mission"
+            reason = self._sickness(now, ac, v)
+            if ac.status is AircraftStatus.DEAD:
+                # DEAD -> ALIVE when it reappears healthy (Algorithm 2, the
+                # paper's "activate this aircraft again"): a link that came
+                # back, or a failure the operator cleared.
+                if not reason and not ac.reviving and (ac.revive_requested or ac.death_reason.startswith("no heartbeat")):
+                    ac.reviving = True
+                    self.timeline.add(now, "revive", ac.name, f"healthy again: back to {ac.spec.standby}")
+                    self._spawn(self._relaunch(ac))
+                continue
             if reason:
                 if v.alert and now - v.alert_time < 10.0:
                     reason += f" ({v.alert})"
                 self._declare_dead(now, ac, reason)
+
+    def _sickness(self, now: float, ac: Aircraft, v: VehicleState) -> str:
+        """Why the aircraft cannot fly a task now, or "" when it can."""
+        if now - v.heard > self.mission.heartbeat_timeout:
+            return f"no heartbeat for {now - v.heard:.1f} s"
+        if v.battery_failing:
+            return f"battery {MAV.enums['MAV_BATTERY_CHARGE_STATE'][v.charge_state].name.split('_')[-1]}"
+        if v.system_status in (MAV.MAV_STATE_CRITICAL, MAV.MAV_STATE_EMERGENCY):
+            return f"system status {MAV.enums['MAV_STATE'][v.system_status].name}"
+        if ac.status not in (AircraftStatus.UNSTARTED, AircraftStatus.DEAD) and v.has_position \
+                and not v.airborne:
+            return "landed away from the mission"
+        return ""
+
+    async def _relaunch(self, ac: Aircraft) -> None:
+        """Send a revived aircraft back to its standby point (taking off
+        again if it is on the ground); it is ALIVE once it circles there."""
+        try:
+            if await self._launch(ac):
+                ac.revive_requested = False
+                ac.standby_pending = True
+        finally:
+            ac.reviving = False
 
     def _declare_dead(self, now: float, ac: Aircraft, reason: str) -> None:
         v = self.vehicle(ac)
@@ -285,12 +344,16 @@ class MissionController:
 
     def _watch_standby(self, now: float) -> None:
         for ac in self.state.aircraft.values():
-            if not ac.launched or ac.plan is None or ac.status is AircraftStatus.DEAD:
+            if not ac.launched or ac.plan is None:
+                continue
+            if ac.status is AircraftStatus.DEAD and not ac.standby_pending:
                 continue
             v = self.vehicle(ac)
-            if ac.status is AircraftStatus.UNSTARTED and v.mission_seq == ac.plan.loiter_seq:
+            waiting = ac.status is AircraftStatus.UNSTARTED or ac.standby_pending
+            if waiting and v.mission_seq == ac.plan.loiter_seq:
                 wp = self.mission.waypoint(ac.spec.standby)
                 if math.hypot(v.x - wp.x, v.y - wp.y) < 2.5 * self.mission.loiter_radius:
+                    ac.standby_pending = False
                     self.state.set_aircraft(now, ac, AircraftStatus.ALIVE,
                                             f"circling {ac.spec.standby}")
 
@@ -456,9 +519,9 @@ class MissionController:
     def _finished(self) -> bool:
         tasks = list(self.state.tasks.values())
         if all(t.status is TaskStatus.DONE for t in tasks):
-            if any(a.status is AircraftStatus.UNSTARTED and a.launched
-                   for a in self.state.aircraft.values()):
-                return False
+            if any((a.status is AircraftStatus.UNSTARTED and a.launched) or a.reviving
+                   or a.standby_pending for a in self.state.aircraft.values()):
+                return False   # let every aircraft on its way reach its standby point
             self.finished_reason = "all tasks done"
             self.timeline.add(self.now(), "end", "planner", "all tasks DONE")
             return True

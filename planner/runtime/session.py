@@ -31,7 +31,8 @@ class SessionConfig:
 
 
 def parse_event(text: str) -> OperatorEvent:
-    """`TIME:kill:NAME` -> OperatorEvent (time in mission seconds)."""
+    """`TIME:ACTION:NAME` (ACTION kill, revive or land; time in mission
+    seconds) -> OperatorEvent."""
     parts = text.split(":")
     if len(parts) != 3:
         raise MavcoopError(f"--event {text!r}: expected TIME:ACTION:AIRCRAFT, e.g. 120:kill:red")
@@ -42,13 +43,13 @@ def parse_event(text: str) -> OperatorEvent:
         raise MavcoopError(f"--event {text!r}: time {t!r} is not a number of seconds") from None
     if not when >= 0:
         raise MavcoopError(f"--event {text!r}: time must be >= 0")
-    if action != "kill":
-        raise MavcoopError(f"--event {text!r}: unknown action {action!r} (known: kill)")
+    if action not in ("kill", "revive", "land"):
+        raise MavcoopError(f"--event {text!r}: unknown action {action!r} (known: kill, revive, land)")
     return OperatorEvent(when, action, name)
 
 
 async def _prompt(controller: MissionController) -> None:
-    """Operator console on stdin: kill NAME, status, quit.
+    """Operator console on stdin: kill / revive / land NAME, status, quit.
 
     stdin is read by a daemon thread (a blocking readline in the default
     executor would keep the process alive after the run ends)."""
@@ -68,15 +69,15 @@ async def _prompt(controller: MissionController) -> None:
         words = line.split()
         if not words:
             continue
-        if words[0] == "kill" and len(words) == 2:
-            print(controller.operator("kill", words[1]), flush=True)
+        if words[0] in ("kill", "revive", "land") and len(words) == 2:
+            print(controller.operator(words[0], words[1]), flush=True)
         elif words[0] == "status":
             print(status_table(controller), flush=True)
         elif words[0] in ("quit", "exit"):
             controller.stop("operator quit")
             return
         else:
-            print("commands: kill NAME | status | quit", flush=True)
+            print("commands: kill NAME | revive NAME | land NAME | status | quit", flush=True)
 
 
 def status_table(c: MissionController) -> str:

@@ -22,6 +22,9 @@ class Aircraft:
     launched: bool = False
     death: tuple[float, float, float] | None = None   # where it died (x, y, alt)
     death_reason: str = ""
+    revive_requested: bool = False   # the operator cleared its failure
+    reviving: bool = False           # its standby mission is being sent
+    standby_pending: bool = False    # revived, on its way back to standby
 
     @property
     def name(self) -> str:
