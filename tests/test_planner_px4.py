@@ -48,3 +48,34 @@ def test_two_px4_planes_fly_the_mission_and_the_backup_takes_over(processes, tmp
             first_items.setdefault(m.target_system, m.command)
     assert set_modes and all(p == (1.0, 4.0, 4.0) for p in set_modes)   # AUTO.MISSION
     assert first_items == {1: 22, 2: 22}                                # NAV_TAKEOFF
+
+
+def test_two_copters_take_off_in_guided_then_fly_auto_and_hand_over(processes, tmp_path):
+    """ArduCopter refuses to arm in AUTO: the profile arms and takes off in
+    GUIDED, waits for the climb, then starts the mission in AUTO."""
+    mission = load_mission(ROOT / "missions" / "two-copters.xml")
+    port = free_udp_port()
+    h = mission.home
+    processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--multirotor", "2",
+                    "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0")
+    planner = processes.start("-m", "planner", "run", "missions/two-copters.xml",
+                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
+                              "--event", "60:kill:c1", "--out", str(tmp_path), "--max-duration", "900")
+    out, _ = planner.communicate(timeout=240)
+    assert planner.returncode == 0, out[-3000:]
+    summary = json.loads((tmp_path / "two-copters-run.json").read_text())
+    assert summary["tasks"]["zone"]["status"] == "DONE"
+    assert summary["tasks"]["zone"]["flown_by"] == ["c1", "c2"]
+    log = mavutil.mavlink_connection(str(tmp_path / "two-copters.tlog"), dialect="ardupilotmega")
+    sequence = {1: [], 2: []}
+    while True:
+        m = log.recv_match(type="COMMAND_LONG")
+        if m is None:
+            break
+        if m.get_srcSystem() == 255 and m.target_system in sequence:
+            step = (m.command, int(m.param2)) if m.command == 176 else (m.command,)
+            if step not in sequence[m.target_system]:
+                sequence[m.target_system].append(step)
+    for sysid in (1, 2):   # GUIDED, arm, takeoff, then AUTO: in that order
+        s = sequence[sysid]
+        assert s.index((176, 4)) < s.index((400,)) < s.index((22,)) < s.index((176, 3)), s

@@ -21,10 +21,10 @@ from ..link.hub import Hub
 from ..link.mission_client import MissionUpload, TransferOutcome
 from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import AUTOPILOT_COMPID, MAV
-from ..mission.model import AircraftStatus, Mission, TaskStatus
-from ..profiles import UnsupportedAutopilot, profile_for
+from ..mission.model import AircraftStatus, AircraftType, Mission, TaskStatus
+from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..tcas import Tcas, Track
-from .missions import MissionBuilder, PlannedMission
+from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock
 from .state import Aircraft, RunState, Task
 from .timeline import Timeline
@@ -187,9 +187,13 @@ class MissionController:
                 return False
             ac.plan = plan
             ac.planned_altitude = self._standby_altitude(ac)
-            txns = (ac.profile.start_mission(ac.spec.sysid, plan.first_seq) if airborne
-                    else ac.profile.launch(ac.spec.sysid))
-            failure = await self._commands(ac, txns)
+            if airborne:
+                failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+            else:
+                failure = await self._commands(ac, ac.profile.launch(ac.spec.sysid, TAKEOFF_ALTITUDE))
+        if failure is None and not airborne and ac.profile.climbs_before_mission:
+            ac.launched = True   # flying: watched by TCAS and health from now on
+            failure = await self._climb_then_start(ac, plan)
         if failure:
             self.timeline.add(self.now(), "error", ac.name, f"launch failed: {failure}")
             return False
@@ -199,6 +203,21 @@ class MissionController:
                           f"mission of {len(plan)} items accepted: {'fly to' if airborne else 'take off,'} "
                           f"circle {ac.spec.standby} ({sb.x:.0f}, {sb.y:.0f}) at {ac.planned_altitude:.0f} m")
         return True
+
+    async def _climb_then_start(self, ac: Aircraft, plan: PlannedMission) -> str | None:
+        """For autopilots that take off in GUIDED: wait for the climb (flight
+        time, outside the phase's exchanges), then start the mission."""
+        assert ac.profile is not None
+        deadline = self.now() + 120.0
+        while self.vehicle(ac).alt < 0.8 * TAKEOFF_ALTITUDE:
+            if self.now() > deadline:
+                return f"no climb to {TAKEOFF_ALTITUDE:.0f} m after takeoff"
+            await self.clock.sleep(0.2)
+        return await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+
+    def _here(self, v: VehicleState) -> Here:
+        lat, lon = self.origin.to_int(v.x, v.y)
+        return Here(lat, lon, self.mission.home.alt)
 
     def _standby_altitude(self, ac: Aircraft) -> float:
         wp = self.mission.waypoint(ac.spec.standby)
@@ -417,7 +436,9 @@ class MissionController:
             return
         m = self.mission
         c1, c2 = m.waypoint(task.spec.corner1), m.waypoint(task.spec.corner2)
-        radius = turn_radius(speed, BANK_LIMIT_DEG)
+        # A fixed wing turns outside the zone; a multirotor turns in place.
+        fixed_wing = task.spec.aircraft_type is AircraftType.FIXED_WING
+        radius = turn_radius(speed, BANK_LIMIT_DEG) if fixed_wing else 0.0
         task.lanes = survey_lanes(c1.xy, c2.xy, task.spec.spacing, radius, start_near=near)
 
     def _entry(self, task: Task) -> tuple[float, float]:
@@ -576,7 +597,7 @@ class MissionController:
                                                           (v.x, v.y, v.alt)))
                 self._commanded_alt[sysid] = (ra.target_altitude, v.mission_seq)
                 self._spawn(self._send_all_and_log(ac, ac.profile.change_altitude(
-                    sysid, ra.target_altitude, self.mission.home.alt)))
+                    sysid, ra.target_altitude, self._here(v))))
         for sysid in decision.returning:
             ac = names[sysid]
             self._commanded_alt.pop(sysid, None)
@@ -585,4 +606,4 @@ class MissionController:
             self.timeline.add(now, "tcas", ac.name,
                               f"clear of conflict: back to {ac.planned_altitude:.0f} m")
             self._spawn(self._send_all_and_log(ac, ac.profile.resume_altitude(
-                sysid, ac.planned_altitude, self.mission.home.alt)))
+                sysid, ac.planned_altitude, self._here(self.vehicle(ac)))))
