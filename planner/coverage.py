@@ -10,6 +10,7 @@ and level over all of it.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -230,8 +231,10 @@ def alternate_order(count: int, skip: int) -> list[int]:
     found. ``skip`` <= 1 gives the plain order. For skip 2 and an odd count
     this is QGC's FlyAlternateTransects (0, 2, 4, …, then back …, 3, 1) when
     that is feasible; otherwise the lanes are flown in ``skip`` interleaved
-    passes. Small counts (≤ 9) are solved exactly. If no order reaches
-    ``skip`` (too few lanes), the one with the largest smallest gap is given.
+    passes, or found by a short search. Small counts (≤ 9) are solved
+    exactly. Such an order exists exactly when count >= 2·skip; with fewer
+    lanes the one with the largest smallest gap is given (some turns then
+    need a loop).
     """
     if count <= 0:
         return []
@@ -239,7 +242,7 @@ def alternate_order(count: int, skip: int) -> list[int]:
         return list(range(count))
 
     def gaps(order: list[int]) -> tuple[int, int]:
-        diffs = [abs(a - b) for a, b in zip(order, order[1:])]
+        diffs = [abs(a - b) for a, b in itertools.pairwise(order)]
         return (min(diffs), sum(diffs))
 
     candidates: list[list[int]] = [list(range(count))]
@@ -253,12 +256,44 @@ def alternate_order(count: int, skip: int) -> list[int]:
         exact = _exact_order(count, skip)
         if exact is not None:
             candidates.append(exact)
+    elif min(gaps(snake)[0], gaps(candidates[-1])[0]) < skip:
+        searched = _search_order(count, skip)
+        if searched is not None:
+            candidates.append(searched)
 
     def rank(order: list[int]) -> tuple[int, int]:
         smallest, total = gaps(order)
         return (0 if smallest >= skip else 1, -smallest if smallest < skip else 0) + (total,)  # type: ignore[return-value]
 
     return min(candidates, key=rank)
+
+
+def _search_order(count: int, skip: int, budget: int = 50_000) -> list[int] | None:
+    """A path over all lanes with every jump >= skip, by depth-first search
+    taking the nearest allowed lane first (short transits); None if the
+    budget of steps runs out first."""
+    steps = 0
+    for first in range(count):
+        order, used = [first], {first}
+        choices = [iter(sorted((j for j in range(count) if abs(j - first) >= skip),
+                               key=lambda j: (abs(j - first), j)))]
+        while choices:
+            steps += 1
+            if steps > budget:
+                return None
+            if len(order) == count:
+                return order
+            nxt = next((j for j in choices[-1] if j not in used), None)
+            if nxt is None:
+                choices.pop()
+                used.discard(order.pop())
+                continue
+            order.append(nxt)
+            used.add(nxt)
+            choices.append(iter(sorted((j for j in range(count)
+                                        if j not in used and abs(j - nxt) >= skip),
+                                       key=lambda j, n=nxt: (abs(j - n), j))))
+    return None
 
 
 def _exact_order(count: int, skip: int) -> list[int] | None:
@@ -392,7 +427,7 @@ def min_lane_gap(lanes: Sequence[Lane]) -> float:
     """Smallest distance between consecutive lanes' lines (m): each U-turn
     joins two lanes this far apart at least. inf for fewer than 2 lanes."""
     gaps = []
-    for a, b in zip(lanes, lanes[1:]):
+    for a, b in itertools.pairwise(lanes):
         dx, dy = a.end[0] - a.start[0], a.end[1] - a.start[1]
         norm = math.hypot(dx, dy)
         gaps.append(abs(_cross(a.start, a.end, b.start)) / norm if norm else math.dist(a.end, b.start))
@@ -427,7 +462,7 @@ def split_lanes(lanes: Sequence[Lane], k: int) -> list[list[Lane]]:
         return []
     k = min(k, n)
     lengths = [lane.length for lane in lanes]
-    hops = [math.dist(a.end, b.start) for a, b in zip(lanes, lanes[1:])]
+    hops = [math.dist(a.end, b.start) for a, b in itertools.pairwise(lanes)]
     prefix = [0.0]
     for length in lengths:
         prefix.append(prefix[-1] + length)
@@ -503,7 +538,6 @@ def plan_split(lanes: Sequence[Lane], starts: Sequence[tuple[float, float]],
         t2 = survey_time(backward, speeds[who], starts[who])
         return (forward, t1) if t1 <= t2 else (backward, t2)
 
-    import itertools
     n_ac = len(starts)
     best: tuple[float, tuple[int, ...]] | None = None
     if n_ac <= 7:

@@ -4,6 +4,7 @@ broken file is refused with a located message (all problems at once)."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import subprocess
 import sys
@@ -14,13 +15,25 @@ import pytest
 
 from planner import cli
 from planner.errors import MavcoopError, MissionFileError, Problem
-from planner.mission.model import AircraftStatus, AircraftType, TaskStatus, TcasSettings
+from planner.mission.model import (
+    AircraftSpec,
+    AircraftStatus,
+    AircraftType,
+    InspectTask,
+    Objective,
+    SurveyTask,
+    TaskStatus,
+    TcasSettings,
+    can_do,
+)
 from planner.mission.xmlio import _hardened_parser, load_mission, parse_mission
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"
 BROKEN = DATA / "broken"
 PAPER = REPO / "missions" / "paper.xml"
+MIXED = REPO / "missions" / "mixed.xml"
+POLYGON = REPO / "missions" / "polygon.xml"
 MINIMAL = DATA / "minimal.xml"
 
 
@@ -164,6 +177,28 @@ BROKEN_EXPECTED: dict[str, list[tuple[int, str]]] = {
     "binary_junk.xml": [(1, "not UTF-8 text (byte 0x89")],
     "empty.xml": [(0, "file is empty")],
     "whitespace_only.xml": [(0, "file is empty")],
+    # polygons, footprints, inspections, capabilities, objective, endurance
+    "polygon_not_convex.xml": [(18, ("survey 'dart': the polygon is not convex "
+                                    "(it turns the other way at vertex 'P4')"))],
+    "polygon_two_vertices.xml": [(18, "survey 'line': a polygon needs at least 3 vertices, got 2")],
+    "polygon_collinear.xml": [(18, "survey 'flat': vertex 'P4' is collinear with its neighbours")],
+    "survey_corners_and_vertices.xml": [(18, ("give either corner1 and corner2 (a rectangle) "
+                                             "or vertices (a convex polygon), not both"))],
+    "survey_spacing_and_footprint.xml": [(18, ("survey 'both': give either spacing or a sensor "
+                                              "footprint (hfov, side_overlap), not both"))],
+    "survey_no_spacing.xml": [(18, ("survey 'neither': no lane spacing; set spacing (m) or a sensor "
+                                   "footprint with hfov"))],
+    "inspect_unknown_point.xml": [(18, "inspect 'look': point waypoint 'TOWER' is not declared")],
+    "inspect_zero_duration.xml": [(18, "inspect 'look': duration=0 must be > 0 s")],
+    "missing_capability.xml": [
+        (18, ("survey 'S1-S2': no aircraft in the fleet can do it (it needs a fixedwing aircraft "
+             "with camera; no fixedwing aircraft has camera)")),
+        (19, ("inspect 'look': no aircraft in the fleet can do it (it needs a multirotor aircraft "
+             "with lidar; no multirotor aircraft has lidar)")),
+    ],
+    "bad_reserve.xml": [(14, "aircraft 'red': endurance=0 must be > 0 s"),
+                        (14, "aircraft 'red': reserve=1.5 must be a fraction of the battery in [0, 1)")],
+    "objective_typo.xml": [(4, "'minmax' is not an element of the set {'minisum', 'minimax'}")],
 }
 
 
@@ -247,6 +282,17 @@ def test_cli_validate_ok():
     assert r.stderr == ""
 
 
+@pytest.mark.parametrize("path,summary", [
+    ("missions/mixed.xml", "mission 'mixed': 4 aircraft, 6 tasks, 20 waypoints: OK"),
+    ("missions/polygon.xml", "mission 'polygon': 2 aircraft, 1 task, 10 waypoints: OK"),
+])
+def test_cli_validate_new_missions(path, summary):
+    r = run_cli("validate", path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == f"{path}: {summary}\n"
+    assert r.stderr == ""
+
+
 @pytest.mark.parametrize("name", ["many_problems.xml", "entity_bomb.xml", "non_utf8.xml",
                                   "empty.xml", "malformed_mismatch.xml", "binary_junk.xml"])
 def test_cli_validate_broken(name):
@@ -285,3 +331,132 @@ def test_main_turns_any_mavcoop_error_into_exit_2(monkeypatch, capsys):
     assert "it broke" in capsys.readouterr().err
     assert cli.main(["--help"]) == 0
     assert cli.main(["validate", str(PAPER)]) == 0
+
+
+# --- polygons, footprints, inspections, capabilities, objective, endurance ----
+
+def test_old_missions_get_the_new_defaults():
+    m = load_mission(PAPER)
+    assert m.objective is Objective.MINISUM and m.objective == "minisum"
+    for a in m.aircraft:
+        assert (a.capabilities, a.endurance, a.reserve) == (frozenset(), 1500.0, 0.2)
+        assert a.all_capabilities == {"fixedwing"}
+    for t in m.tasks:
+        assert isinstance(t, SurveyTask) and not t.is_polygon
+        assert (t.vertices, t.hfov, t.side_overlap, t.needs) == ((), None, None, frozenset())
+        assert m.can_do(m.aircraft[0], t)
+    assert m.surveys == m.tasks and m.inspections == ()
+    assert m.zone(m.task_named("S1-S2")) == ((-320, 400), (0, 400), (0, 800), (-320, 800))
+    assert m.task_point(m.task_named("S1-S2")) == (-160, 600)
+
+
+def test_old_constructors_still_work():
+    t = SurveyTask("z", "A", "B", 80.0, 1.0, AircraftType.FIXED_WING, None, 3)
+    assert (t.vertices, t.needs, t.zone_waypoints) == ((), frozenset(), ("A", "B"))
+    a = AircraftSpec("red", 1, AircraftType.MULTIROTOR, "SB", 8.0, "red", 2)
+    assert a.full_endurance == 1200.0 and a.reserve == 0.2
+    assert a.all_capabilities == {"multirotor", "hover"}
+    assert a.usable_time() == pytest.approx(1200 * 0.8)
+    assert a.usable_time(0.5) == pytest.approx(1200 * 0.3)
+    assert a.usable_time(0.1) == 0.0
+    i = InspectTask("look", "P", 30.0, 1.0)
+    assert i.aircraft_type is AircraftType.MULTIROTOR and can_do(a, i)
+
+
+def test_mixed_mission_contents():
+    m = load_mission(MIXED)
+    assert m.objective is Objective.MINIMAX
+    fleet = {a.name: a for a in m.aircraft}
+    assert fleet["red"].endurance == 1800.0 and fleet["blue"].endurance == 1500.0
+    assert fleet["green"].endurance == 1200.0 and fleet["green"].reserve == 0.25
+    assert fleet["orange"].capabilities == {"camera", "zoom"}
+    assert fleet["orange"].all_capabilities == {"camera", "zoom", "hover", "multirotor"}
+    assert [type(t).__name__ for t in m.tasks] == [
+        "SurveyTask", "SurveyTask", "SurveyTask", "SurveyTask", "InspectTask", "InspectTask"]
+    assert [t.name for t in m.surveys] == ["fields", "forest", "yard", "roof"]
+    forest = m.task_named("forest")
+    assert forest.vertices == ("FP1", "FP2", "FP3", "FP4") and (forest.corner1, forest.corner2) == ("", "")
+    # 2 * 100 m * tan(30 deg) * (1 - 0.6)
+    assert forest.spacing == pytest.approx(200 * math.tan(math.radians(30)) * 0.4)
+    assert (forest.hfov, forest.side_overlap, forest.needs) == (60.0, 0.6, {"camera"})
+    assert m.zone(forest) == ((180, 280), (520, 320), (540, 560), (260, 620))
+    roof = m.task_named("roof")
+    assert roof.spacing == pytest.approx(60 * math.tan(math.radians(35)) * 0.3)
+    mast = m.task_named("mast")
+    assert mast == InspectTask("mast", "MAST", 30.0, 3.0, AircraftType.MULTIROTOR,
+                               frozenset({"hover", "zoom"}), None, mast.line)
+    assert m.task_point(mast) == (350, -150)
+    able = {t.name: sorted(a.name for a in m.aircraft if m.can_do(a, t)) for t in m.tasks}
+    assert able == {"fields": ["blue", "red"], "forest": ["blue", "red"],
+                    "yard": ["green", "orange"], "roof": ["green", "orange"],
+                    "mast": ["orange"], "bridge": ["green", "orange"]}
+    # the layout stays within ~800 m of home, standby points apart
+    assert all(math.hypot(w.x, w.y) <= 800 for w in m.waypoints.values())
+    sb = [m.waypoint(a.standby) for a in m.aircraft]
+    assert min(math.dist(p.xy, q.xy) for p in sb for q in sb if p is not q) >= 2 * 60 * 0.99
+    hash(m)
+
+
+def test_polygon_mission_contents():
+    m = load_mission(POLYGON)
+    [t] = m.tasks
+    assert t.is_polygon and t.vertices == ("P1", "P2", "P3", "P4", "P5") and t.spacing == 60.0
+    assert len(m.aircraft) == 2 and all(a.type is AircraftType.FIXED_WING for a in m.aircraft)
+
+
+def _one_task(task: str, extra_waypoints: str = "", fleet_extra: str = "") -> bytes:
+    text = MINIMAL.read_text()
+    text = text.replace('  </waypoints>', extra_waypoints + '  </waypoints>')
+    text = text.replace('  </fleet>', fleet_extra + '  </fleet>')
+    start = text.index("    <survey")
+    end = text.index("  </tasks>")
+    return (text[:start] + task + "\n" + text[end:]).encode()
+
+
+def test_footprint_defaults_to_qgc_overlap_and_cruise_altitude():
+    m = parse_mission(_one_task(
+        '    <survey name="z" corner1="S1" corner2="S2" hfov="90" priority="1" aircraft_type="fixedwing"/>'))
+    [t] = m.tasks
+    assert t.side_overlap == 0.7 and t.spacing == pytest.approx(2 * 80 * 0.3)
+
+
+def test_clockwise_polygon_is_accepted():
+    wps = '    <waypoint name="P3" x="0" y="300" alt="80"/>\n'
+    m = parse_mission(_one_task(
+        '    <survey name="tri" vertices="S1 S2 P3" spacing="50" priority="1" aircraft_type="fixedwing"/>',
+        wps))
+    assert m.tasks[0].vertices == ("S1", "S2", "P3")
+    assert m.zone(m.tasks[0]) == ((-320, 300), (0, 700), (0, 300))
+
+
+def test_capability_needs_may_name_the_type_and_inspect_defaults():
+    m = parse_mission(_one_task(
+        '    <inspect name="look" point="S1" duration="12.5" priority="2" aircraft_type="fixedwing" '
+        'needs="fixedwing camera"/>',
+        fleet_extra='    <aircraft name="cam" sysid="9" type="fixedwing" standby="STDBY1" '
+                    'cruise_speed="18" capabilities="camera"/>\n'))
+    [t] = m.tasks
+    assert isinstance(t, InspectTask) and t.duration == 12.5 and t.altitude is None
+    assert [a.name for a in m.aircraft if m.can_do(a, t)] == ["cam"]
+
+
+def test_new_problems_are_reported_together():
+    text = _one_task(
+        '    <survey name="a" vertices="S1 NOPE S2" spacing="10" priority="1" aircraft_type="fixedwing"/>\n'
+        '    <survey name="b" corner1="S1" spacing="10" priority="1" aircraft_type="fixedwing"/>\n'
+        '    <survey name="c" corner1="S1" corner2="S2" side_overlap="0.5" priority="1" '
+        'aircraft_type="fixedwing"/>\n'
+        '    <survey name="d" corner1="S1" corner2="S2" hfov="200" priority="1" aircraft_type="fixedwing"/>\n'
+        '    <inspect name="e" point="S1" duration="5" priority="1"/>\n'
+        '    <survey name="f" spacing="10" priority="1" aircraft_type="fixedwing"/>')
+    with pytest.raises(MissionFileError) as info:
+        parse_mission(text, "t.xml")
+    rendered = [str(p) for p in info.value.problems]
+    assert any("survey 'a': vertex waypoint 'NOPE' is not declared" in r for r in rendered), rendered
+    assert any("survey 'b': corner2 is missing" in r for r in rendered), rendered
+    assert any("survey 'c': side_overlap needs hfov" in r for r in rendered), rendered
+    assert any("survey 'd': hfov=200 must be in (0, 180) degrees" in r for r in rendered), rendered
+    assert any("inspect 'e': no aircraft in the fleet can do it (it needs a multirotor" in r
+               for r in rendered), rendered
+    assert any("survey 'f': no zone given" in r for r in rendered), rendered
+    assert len(rendered) == 6, rendered
