@@ -31,6 +31,7 @@ class Candidate:
     position: tuple[float, float]
     speed: float
     type: AircraftType
+    capabilities: frozenset[str] = frozenset()   # all it can do, type-implied ones included
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,7 @@ class Job:
     entry: tuple[float, float]
     priority: float
     aircraft_type: AircraftType
+    needs: frozenset[str] = frozenset()          # capabilities the task requires
 
 
 @dataclass(frozen=True)
@@ -88,7 +90,7 @@ def allocate(
     costs: dict[tuple[int, int], tuple[float, float]] = {}
     for ji, job in enumerate(jobs):
         for ci, cand in enumerate(candidates):
-            if cand.type == job.aircraft_type:
+            if cand.type == job.aircraft_type and job.needs <= cand.capabilities:
                 t = travel_time(cand, job)
                 costs[(ji, ci)] = (t - priority_weight * job.priority, t)
 

@@ -10,10 +10,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
 
 from ..coverage import Lane  # noqa: E402
-from ..mission.model import Mission  # noqa: E402
+from ..mission.model import InspectTask, Mission  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -38,12 +38,18 @@ def draw(data: MapData, path: Path | str) -> Path:
     m = data.mission
     fig, (ax, axz) = plt.subplots(1, 2, figsize=(15, 7), gridspec_kw={"width_ratios": [1.15, 1]})
     for task in m.tasks:
-        a, b = m.waypoint(task.corner1), m.waypoint(task.corner2)
-        x0, y0 = min(a.x, b.x), min(a.y, b.y)
-        ax.add_patch(Rectangle((x0, y0), abs(a.x - b.x), abs(a.y - b.y), facecolor="#9ecae1",
-                               alpha=0.25, edgecolor="#3182bd", lw=1.5))
-        ax.text(x0 + abs(a.x - b.x) / 2, y0 + abs(a.y - b.y) - 8, task.name, ha="center",
-                va="top", fontsize=11, color="#08519c", alpha=0.8)
+        if isinstance(task, InspectTask):
+            x, y = m.waypoint(task.point).xy
+            ax.plot(x, y, marker="o", ms=16, mfc="none", mec="#3182bd", mew=2)
+            ax.annotate(task.name, (x, y), textcoords="offset points", xytext=(10, -14),
+                        fontsize=9, color="#08519c")
+            continue
+        zone = m.zone(task)
+        ax.add_patch(Polygon(zone, closed=True, facecolor="#9ecae1", alpha=0.25,
+                             edgecolor="#3182bd", lw=1.5))
+        xs, ys = [p[0] for p in zone], [p[1] for p in zone]
+        ax.text(sum(xs) / len(xs), max(ys) - 8, task.name, ha="center", va="top", fontsize=11,
+                color="#08519c", alpha=0.8)
         for lane in data.lanes.get(task.name, []):
             ax.plot([lane.start[0], lane.end[0]], [lane.start[1], lane.end[1]], ls=":",
                     color="#3182bd", lw=0.8)

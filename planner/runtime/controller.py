@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 from ..allocation import Candidate, Job, allocate
 from ..clock import MissionClock
-from ..coverage import survey_lanes, turn_radius
+from ..coverage import Lane, polygon_lanes, turn_radius
 from ..errors import MavcoopError
 from ..geo import GeoOrigin
 from ..link.command_client import CommandOutcome, CommandTransaction
@@ -21,7 +21,7 @@ from ..link.hub import Hub
 from ..link.mission_client import MissionUpload, TransferOutcome
 from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import AUTOPILOT_COMPID, MAV
-from ..mission.model import AircraftStatus, AircraftType, Mission, TaskStatus
+from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, TaskStatus
 from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..tcas import Tcas, Track
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
@@ -432,22 +432,28 @@ class MissionController:
         return any(a.idle for a in self.state.aircraft.values())
 
     def _lanes(self, task: Task, near: tuple[float, float] | None, speed: float) -> None:
+        """Lay the task's lanes once: survey lanes from the corner nearest
+        the aircraft given it, or one "lane" (the hover) for an inspection."""
         if task.lanes:
             return
         m = self.mission
-        c1, c2 = m.waypoint(task.spec.corner1), m.waypoint(task.spec.corner2)
+        spec = task.spec
+        if isinstance(spec, InspectTask):
+            point = m.waypoint(spec.point).xy
+            task.lanes = [Lane(0, point, point)]
+            return
         # A fixed wing turns outside the zone; a multirotor turns in place.
-        fixed_wing = task.spec.aircraft_type is AircraftType.FIXED_WING
+        fixed_wing = spec.aircraft_type is AircraftType.FIXED_WING
         radius = turn_radius(speed, BANK_LIMIT_DEG) if fixed_wing else 0.0
-        task.lanes = survey_lanes(c1.xy, c2.xy, task.spec.spacing, radius, start_near=near)
+        task.lanes = polygon_lanes(m.zone(spec), spec.spacing, radius, start_near=near,
+                                   turn_radius=radius)
 
     def _entry(self, task: Task) -> tuple[float, float]:
         """Where an aircraft must fly to work on the task: the start of the
-        first lane not flown, or the zone's centre before lanes are laid."""
+        first lane not flown, or the task's centre before lanes are laid."""
         if task.lanes:
             return task.lanes[task.next_lane].start
-        a, b = self.mission.waypoint(task.spec.corner1), self.mission.waypoint(task.spec.corner2)
-        return ((a.x + b.x) / 2, (a.y + b.y) / 2)
+        return self.mission.task_point(task.spec)
 
     def _decide(self, now: float) -> list[tuple[Aircraft, Task, str]]:
         """Algorithm 1: each unallocated task to the idle aircraft of least cost."""
@@ -455,8 +461,9 @@ class MissionController:
         open_tasks = [t for t in self.state.tasks.values()
                       if t.status is TaskStatus.UNALLOCATED and (not t.lanes or t.next_lane < len(t.lanes))]
         candidates = [Candidate(a.name, (self.vehicle(a).x, self.vehicle(a).y), a.spec.cruise_speed,
-                                a.spec.type) for a in idle]
-        jobs = [Job(t.name, self._entry(t), t.spec.priority, t.spec.aircraft_type) for t in open_tasks]
+                                a.spec.type, a.spec.all_capabilities) for a in idle]
+        jobs = [Job(t.name, self._entry(t), t.spec.priority, t.spec.aircraft_type, t.spec.needs)
+                for t in open_tasks]
         decisions = []
         for a in allocate(candidates, jobs, self.mission.priority_weight):
             ac, task = self.state.aircraft[a.aircraft], self.state.tasks[a.task]
@@ -492,9 +499,21 @@ class MissionController:
         if plans:
             await asyncio.gather(*(self._start_task(ac, t, p) for ac, t, p in plans))
 
+    def _task_altitude(self, task: Task) -> float:
+        spec = task.spec
+        if spec.altitude is not None:
+            return spec.altitude
+        if isinstance(spec, InspectTask):
+            wp = self.mission.waypoint(spec.point)
+            return wp.alt if wp.alt > 0 else self.mission.cruise_altitude
+        return self.mission.cruise_altitude
+
     def _plan_task(self, ac: Aircraft, task: Task) -> PlannedMission:
         assert ac.profile is not None
-        alt = task.spec.altitude if task.spec.altitude is not None else self.mission.cruise_altitude
+        alt = self._task_altitude(task)
+        if isinstance(task.spec, InspectTask):
+            return self.builder.inspect(ac.spec, ac.profile, task.lanes[0].start, alt,
+                                        task.spec.duration)
         return self.builder.survey(ac.spec, ac.profile, task.lanes, task.next_lane, alt)
 
     async def _start_task(self, ac: Aircraft, task: Task, plan: PlannedMission) -> None:
@@ -503,8 +522,7 @@ class MissionController:
         failure = None if result.ok else f"mission upload: {result.detail}"
         if failure is None:
             ac.plan = plan
-            ac.planned_altitude = (task.spec.altitude if task.spec.altitude is not None
-                                   else self.mission.cruise_altitude)
+            ac.planned_altitude = self._task_altitude(task)
             self._commanded_alt.pop(ac.spec.sysid, None)
             failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
         now = self.now()
@@ -546,10 +564,9 @@ class MissionController:
             self.finished_reason = "all tasks done"
             self.timeline.add(self.now(), "end", "planner", "all tasks DONE")
             return True
-        alive_types = {a.spec.type for a in self.state.aircraft.values()
-                       if a.status is not AircraftStatus.DEAD}
+        alive = [a.spec for a in self.state.aircraft.values() if a.status is not AircraftStatus.DEAD]
         stuck = [t for t in tasks if t.status is not TaskStatus.DONE
-                 and t.spec.aircraft_type not in alive_types]
+                 and not any(self.mission.can_do(spec, t.spec) for spec in alive)]
         if stuck and all(t.status is not TaskStatus.ALLOCATED for t in tasks):
             names = ", ".join(t.name for t in stuck)
             self.finished_reason = f"no aircraft left able to do {names}"

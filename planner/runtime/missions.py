@@ -68,6 +68,17 @@ class MissionBuilder:
         body += self._standby_and_landing(spec)
         return self._wrap(profile, body, loiter_index, {})
 
+    def inspect(self, spec: AircraftSpec, profile: AutopilotProfile, point: tuple[float, float],
+                altitude: float, duration: float) -> PlannedMission:
+        """Fly to the point and hover (or circle) there for `duration` s; the
+        hover item's MISSION_ITEM_REACHED is the task's one "lane" done."""
+        body = [self._at(MAV.MAV_CMD_NAV_WAYPOINT, *point, altitude),
+                self._at(MAV.MAV_CMD_NAV_LOITER_TIME, *point, altitude, param1=duration)]
+        lane_ends = {1: 0}
+        loiter_index = len(body)
+        body += self._standby_and_landing(spec)
+        return self._wrap(profile, body, loiter_index, lane_ends)
+
     def survey(self, spec: AircraftSpec, profile: AutopilotProfile, lanes: list[Lane],
                from_lane: int, altitude: float) -> PlannedMission:
         body: list[MissionItem] = []

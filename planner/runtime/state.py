@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..coverage import Lane
-from ..mission.model import AircraftSpec, AircraftStatus, SurveyTask, TaskStatus
+from ..mission.model import AircraftSpec, AircraftStatus, InspectTask, SurveyTask, TaskStatus
 from ..profiles import AutopilotProfile
 from .missions import PlannedMission
 from .timeline import Timeline
@@ -37,7 +37,7 @@ class Aircraft:
 
 @dataclass
 class Task:
-    spec: SurveyTask
+    spec: SurveyTask | InspectTask
     status: TaskStatus = TaskStatus.UNALLOCATED
     aircraft: str | None = None
     lanes: list[Lane] = field(default_factory=list)
