@@ -30,6 +30,7 @@ import statistics
 import struct
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,7 +40,8 @@ NOMINAL_HZ = {HEARTBEAT: 1.0, GLOBAL_POSITION_INT: 4.0}     # sim-time rates the
 HOLD_SPEEDUP = 0.98    # achieved / requested speedup that counts as "held"
 HOLD_RATE = 0.90       # measured / nominal rate that counts as "held"
 MAX_VEHICLES = 254     # sysids 1..254
-MAX_LAG = 0.1          # wall s the sim may trail its clock at the end of the window
+MAX_LAG = 0.25         # wall s the sim may trail its clock at the end of the window (the SITL's own
+                       # overload guard lets sim time slip beyond max(5 s sim, 0.25 s wall))
 MAX_POINT_WALL = 60.0  # hard cap on one measurement, whatever the arguments
 
 
@@ -164,28 +166,33 @@ def measure(n: int, speedup: float, kinds: list[str], warmup: float, window: flo
             "--api-port-base", str(api_base)]
     for k in kinds:
         args += ["--vehicle", k]
-    proc = subprocess.Popen(args, cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    errf = tempfile.TemporaryFile()            # not a pipe: a chatty stderr must not block the SITL
+    proc = subprocess.Popen(args, cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=errf)
     res = {"n": n, "speedup_requested": speedup, "kinds": sorted(set(kinds)), "api_link": bool(api_base),
            "ok": False}
     try:
         # ---- startup: one line per vehicle
         kind_of: dict[int, str] = {}
         t0 = time.monotonic()
-        while len(kind_of) < n and time.monotonic() < deadline:
-            r, _, _ = select.select([proc.stdout], [], [], 1.0)
+        fd, pending = proc.stdout.fileno(), b""
+        while len(kind_of) < n and time.monotonic() < deadline:     # raw reads: select + readline would
+            r, _, _ = select.select([fd], [], [], 1.0)               # strand lines in Python's buffer
             if not r:
                 if proc.poll() is not None:
                     break
                 continue
-            line = proc.stdout.readline()
-            if not line:
+            chunk = os.read(fd, 65536)
+            if not chunk:
                 break
-            if line.startswith("sitl: sysid="):
-                f = dict(kv.split("=", 1) for kv in line.split()[1:3])
-                kind_of[int(f["sysid"])] = f["type"]
+            *lines, pending = (pending + chunk).split(b"\n")
+            for line in lines:
+                if line.startswith(b"sitl: sysid="):
+                    f = dict(kv.split("=", 1) for kv in line.decode().split()[1:3])
+                    kind_of[int(f["sysid"])] = f["type"].split(":")[0]
         if len(kind_of) < n:
-            res["error"] = f"SITL did not start {n} vehicles: {proc.stderr.read() if proc.poll() is not None else ''}"
+            errf.seek(0)
+            err = errf.read().decode(errors="replace") if proc.poll() is not None else "timeout"
+            res["error"] = f"SITL started {len(kind_of)} of {n} vehicles: {err.strip()[-500:]}"
             return res
         res["startup_s"] = round(time.monotonic() - t0, 2)
 
@@ -322,8 +329,8 @@ def measure(n: int, speedup: float, kinds: list[str], warmup: float, window: flo
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait(timeout=10)
-        for s in (proc.stdout, proc.stderr):
-            s.close()
+        proc.stdout.close()
+        errf.close()
 
 
 def fleet_kinds(n: int, mix: str) -> list[str]:
@@ -403,6 +410,7 @@ def main(argv=None) -> int:
     ap.add_argument("--parked", action="store_true", help="leave the vehicles on the ground (default: take off)")
     ap.add_argument("--json", default="out/bench_sitl.json")
     ns = ap.parse_args(argv)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))    # so that `finally` stops the SITL
     fleet = sorted({min(int(x), MAX_VEHICLES) for x in ns.fleet.split(",")})
     speeds = sorted({min(float(x), 1000.0) for x in ns.speedups.split(",")})
     warmup, window = min(ns.warmup, 20.0), min(ns.window, 30.0)
@@ -440,6 +448,8 @@ def main(argv=None) -> int:
         "max_vehicles_1x": best_fleet["n"] if best_fleet else 0,
         "max_vehicles_1x_cpu": best_fleet and best_fleet["cpu_core_fraction"],
         "max_vehicles_1x_tried": max(fleet),
+        # one process stops at 254 sysids; what one core would carry if CPU scaled linearly
+        "vehicles_per_core_extrapolated": best_fleet and int(best_fleet["n"] / max(best_fleet["cpu_core_fraction"], 1e-3)),
         "max_speedup_1_vehicle": best_speed["speedup_requested"] if best_speed else 0,
         "max_speedup_1_vehicle_cpu": best_speed and best_speed["cpu_core_fraction"],
         "memory_per_vehicle": mem,
@@ -451,7 +461,8 @@ def main(argv=None) -> int:
     print("\nsummary")
     capped = " (the largest tried; sysids stop at 254)" if best_fleet and best_fleet["n"] == max(fleet) else ""
     print(f"  vehicles held at 1x on one core : {summary['max_vehicles_1x']}{capped}"
-          + (f", SITL CPU {best_fleet['cpu_core_fraction']:.0%} of a core" if best_fleet else ""))
+          + (f", SITL CPU {best_fleet['cpu_core_fraction']:.0%} of a core "
+             f"(~{summary['vehicles_per_core_extrapolated']} per core if linear)" if best_fleet else ""))
     print(f"  highest speedup, one vehicle    : {summary['max_speedup_1_vehicle']:g}x"
           + (f", SITL CPU {best_speed['cpu_core_fraction']:.0%} of a core" if best_speed else ""))
     if mem:

@@ -17,7 +17,7 @@ from math import atan, atan2, cos, hypot, pi, sin, sqrt, tan
 
 from .physics.fixedwing import G
 
-SCALAR_MAX = 8          # vehicles of one type up to which the scalar path is cheaper
+SCALAR_MAX = 16         # vehicles of one type up to which the scalar path is cheaper (crossover ~25)
 IDLE, LEG, LOITER, TAKEOFF, LAND = 0, 1, 2, 3, 4     # nav.Kind as plain ints
 TWO_PI = 2 * pi
 
