@@ -34,6 +34,18 @@ def test_mixed_fleet_does_every_task_with_able_aircraft(processes, tmp_path):
         assert got["status"] == "DONE", (task.name, got)
         for name in got["flown_by"]:
             assert mission.can_do(mission.aircraft_named(name), task), (task.name, name)
+    # More tasks than aircraft: the first plan gives some aircraft an ordered
+    # sequence, and each aircraft then starts on the first task of its plan.
+    plan_events = [e for e in summary["timeline"] if e["kind"] == "plan"]
+    assert plan_events and " -> " in plan_events[0]["text"]
+    assert plan_events[0]["text"].startswith("minimax")     # the file's objective
+    first = {}
+    for part in plan_events[0]["text"].split(": ", 1)[1].split("; "):
+        name, route = part.split(": ")
+        first[name] = route.split(" (")[0].split(" -> ")[0]
+    started = {e["subject"]: e["text"].split(":")[0] for e in summary["timeline"]
+               if e["kind"] == "allocate" and e["time"] == plan_events[0]["time"]}
+    assert started == first
     # Inspections hover: the mission sent for each carries a NAV_LOITER_TIME of its duration.
     durations = sorted(t.duration for t in mission.tasks if isinstance(t, InspectTask))
     log = mavutil.mavlink_connection(str(tmp_path / "mixed.tlog"), dialect="ardupilotmega")

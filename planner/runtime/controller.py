@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 from ..allocation import Candidate, Job, allocate
 from ..clock import MissionClock
-from ..coverage import Lane, polygon_lanes, turn_radius
+from ..coverage import Lane, lanes_length, polygon_lanes, turn_radius
 from ..errors import MavcoopError
 from ..geo import GeoOrigin
 from ..link.command_client import CommandOutcome, CommandTransaction
@@ -23,6 +23,7 @@ from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import AUTOPILOT_COMPID, MAV
 from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, TaskStatus
 from ..profiles import Here, UnsupportedAutopilot, profile_for
+from ..routing import Objective, Vehicle, Work, plan_fleet
 from ..tcas import Tcas, Track
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock
@@ -92,6 +93,7 @@ class MissionController:
         self._death_pending: list[str] = []
         self._stop = asyncio.Event()
         self._flying: dict[str, tuple[int, bool]] = {}   # name -> (landed state, armed)
+        self._planned_version = -1
         self.finished_reason = ""
 
     # -- helpers -------------------------------------------------------------
@@ -429,6 +431,8 @@ class MissionController:
             return all(a.status in (AircraftStatus.ALIVE, AircraftStatus.DEAD)
                        for a in self.state.aircraft.values()) and any(
                 a.idle for a in self.state.aircraft.values())
+        if self.state.version == self._planned_version:
+            return False   # nothing changed since the last plan: same answer
         return any(a.idle for a in self.state.aircraft.values())
 
     def _lanes(self, task: Task, near: tuple[float, float] | None, speed: float) -> None:
@@ -464,6 +468,8 @@ class MissionController:
                                 a.spec.type, a.spec.all_capabilities) for a in idle]
         jobs = [Job(t.name, self._entry(t), t.spec.priority, t.spec.aircraft_type, t.spec.needs)
                 for t in open_tasks]
+        if len(open_tasks) > len(idle):
+            return self._decide_routes(now, idle, open_tasks)
         decisions = []
         for a in allocate(candidates, jobs, self.mission.priority_weight):
             ac, task = self.state.aircraft[a.aircraft], self.state.tasks[a.task]
@@ -472,10 +478,66 @@ class MissionController:
             decisions.append((ac, task, a.reason))
         return decisions
 
+    def _decide_routes(self, now: float, idle: list[Aircraft],
+                       open_tasks: list[Task]) -> list[tuple[Aircraft, Task, str]]:
+        """More tasks than idle aircraft: plan an ordered route per aircraft
+        (regret insertion and local moves, the file's objective, endurance
+        with the way back to standby) and start each idle aircraft on its
+        first task; working aircraft take part from where their task ends,
+        so the tasks planned after it wait for them."""
+        m = self.mission
+        busy = [a for a in self.state.aircraft.values()
+                if a.status is AircraftStatus.WORKING and a.task is not None]
+        vehicles = []
+        for ac in idle + busy:
+            v = self.vehicle(ac)
+            battery = v.battery_remaining / 100 if v.battery_remaining >= 0 else 1.0
+            if ac in busy:
+                where = self.state.tasks[ac.task].lanes[-1].end
+            else:
+                where = (v.x, v.y)
+            vehicles.append(Vehicle(ac.name, where, ac.spec.cruise_speed, ac.spec.all_capabilities,
+                                    ac.spec.usable_time(battery),
+                                    m.waypoint(ac.spec.standby).xy))
+        works = [self._work(t) for t in open_tasks]
+        plan = plan_fleet(vehicles, works, Objective(m.objective.value), m.priority_weight)
+        routes = {name: route for name, route in plan.routes.items() if route}
+        self.timeline.add(now, "plan", "planner",
+                          f"{m.objective.value}: " + "; ".join(
+                              f"{name}: {' -> '.join(r)} (done {plan.finish[name]:.0f} s)"
+                              for name, r in routes.items())
+                          + (f"; unassigned: {', '.join(plan.unassigned)}" if plan.unassigned else ""))
+        decisions = []
+        for ac in idle:
+            route = routes.get(ac.name)
+            if not route:
+                continue
+            task = self.state.tasks[route[0]]
+            self._lanes(task, (self.vehicle(ac).x, self.vehicle(ac).y), ac.spec.cruise_speed)
+            later = f", then {', '.join(route[1:])}" if len(route) > 1 else ""
+            decisions.append((ac, task, f"first of its plan{later} ({m.objective.value})"))
+        return decisions
+
+    def _work(self, task: Task) -> Work:
+        """A task as the router sees it: where it starts and ends, how long."""
+        spec = task.spec
+        lanes = task.lanes[task.next_lane:] if task.lanes else None
+        if lanes is None and isinstance(spec, InspectTask):
+            p = self.mission.waypoint(spec.point).xy
+            lanes = [Lane(0, p, p)]
+        if lanes is None:   # not laid yet: estimate with lanes laid from no particular corner
+            fixed = spec.aircraft_type is AircraftType.FIXED_WING
+            radius = turn_radius(15.0, BANK_LIMIT_DEG) if fixed else 0.0
+            lanes = polygon_lanes(self.mission.zone(spec), spec.spacing, radius, turn_radius=radius)
+        duration = spec.duration if isinstance(spec, InspectTask) else 0.0
+        return Work(task.name, lanes[0].start, lanes[-1].end, lanes_length(lanes), duration,
+                    spec.priority, frozenset({spec.aircraft_type.value}) | spec.needs)
+
     async def _allocate(self, now: float, phase: str) -> None:
         with self.phases.phase(phase) as sample:
             with PhaseClock.computing(sample):
                 plans = self._commit(now)
+                self._planned_version = self.state.version
             await self._start_all(plans)
 
     def _commit(self, now: float) -> list[tuple[Aircraft, Task, PlannedMission]]:

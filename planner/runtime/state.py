@@ -54,18 +54,21 @@ class RunState:
     aircraft: dict[str, Aircraft]
     tasks: dict[str, Task]
     timeline: Timeline
+    version: int = 0     # bumped on every status change: "has anything changed?"
 
     def set_aircraft(self, now: float, ac: Aircraft, status: AircraftStatus, why: str) -> None:
         if ac.status is status:
             return
         self.timeline.add(now, "status", ac.name, f"{ac.status.value} -> {status.value}: {why}")
         ac.status = status
+        self.version += 1
 
     def set_task(self, now: float, task: Task, status: TaskStatus, why: str) -> None:
         if task.status is status:
             return
         self.timeline.add(now, "task", task.name, f"{task.status.value} -> {status.value}: {why}")
         task.status = status
+        self.version += 1
 
     def by_sysid(self, sysid: int) -> Aircraft | None:
         for ac in self.aircraft.values():
