@@ -41,3 +41,28 @@ class Processes:
                 p.wait()
 
 
+
+
+def start_fleet(processes: Processes, mission, port: int, speedup: float, *extra: str):
+    """`python -m sitl` with one vehicle per aircraft of `mission` (by sysid),
+    at the mission's home, sending its GCS link to 127.0.0.1:`port`."""
+    h = mission.home
+    fleet = [x for a in sorted(mission.aircraft, key=lambda a: a.sysid)
+             for x in ("--vehicle", a.type.value)]
+    return processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", *fleet,
+                           "--speedup", str(speedup), "--gcs", f"udp:127.0.0.1:{port}",
+                           "--api-port-base", "0", *extra)
+
+
+def run_planner(processes: Processes, mission_file: str, port: int, speedup: float, out_dir,
+                *extra: str, timeout: float = 240):
+    """`python -m planner run` to completion: (exit status, output, summary)."""
+    import json
+    planner = processes.start("-m", "planner", "run", mission_file, "--connect",
+                              f"udpin:127.0.0.1:{port}", "--speedup", str(speedup),
+                              "--out", str(out_dir), "--max-duration", "1500", *extra)
+    out, _ = planner.communicate(timeout=timeout)
+    name = Path(mission_file).stem
+    summary_file = Path(out_dir) / f"{name}-run.json"
+    summary = json.loads(summary_file.read_text()) if summary_file.exists() else None
+    return planner.returncode, out, summary

@@ -7,7 +7,7 @@ import threading
 
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port
+from .support import ROOT, free_udp_port, run_planner, start_fleet
 
 SPEEDUP = 20
 
@@ -61,16 +61,10 @@ def test_silent_aircraft_is_declared_dead_and_backup_resumes_its_task(processes,
 def test_killed_aircraft_lands_and_comes_back_when_revived(processes, tmp_path):
     mission = load_mission(ROOT / "missions" / "two-planes.xml")
     port = free_udp_port()
-    h = mission.home
-    processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
-                    "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0")
-    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml",
-                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
-                              "--event", "75:kill:near", "--event", "170:revive:near",
-                              "--out", str(tmp_path), "--max-duration", "900")
-    out, _ = planner.communicate(timeout=240)
-    assert planner.returncode == 0, out[-3000:]
-    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
+    start_fleet(processes, mission, port, SPEEDUP)
+    rc, out, summary = run_planner(processes, "missions/two-planes.xml", port, SPEEDUP, tmp_path,
+                                   "--event", "75:kill:near", "--event", "170:revive:near")
+    assert rc == 0, out[-3000:]
     events = [(e["kind"], e["subject"], e["text"]) for e in summary["timeline"]]
     near = [t for k, s, t in events if s == "near" and k == "status"]
     assert near[-2].startswith("WORKING -> DEAD") and near[-1].startswith("DEAD -> ALIVE"), near

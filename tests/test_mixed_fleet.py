@@ -3,14 +3,12 @@ rectangle and polygon surveys, footprint spacing, hover inspections): more
 tasks than aircraft, each task flown only by an aircraft able to do it."""
 from __future__ import annotations
 
-import json
-
 from pymavlink import mavutil
 
 from planner.mission.model import InspectTask
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port
+from .support import ROOT, free_udp_port, run_planner, start_fleet
 
 SPEEDUP = 20
 
@@ -18,16 +16,9 @@ SPEEDUP = 20
 def test_mixed_fleet_does_every_task_with_able_aircraft(processes, tmp_path):
     mission = load_mission(ROOT / "missions" / "mixed.xml")
     port = free_udp_port()
-    h = mission.home
-    fleet = [x for a in sorted(mission.aircraft, key=lambda a: a.sysid) for x in ("--vehicle", a.type.value)]
-    processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", *fleet, "--speedup", str(SPEEDUP),
-                    "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0")
-    planner = processes.start("-m", "planner", "run", "missions/mixed.xml",
-                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
-                              "--out", str(tmp_path), "--max-duration", "1500")
-    out, _ = planner.communicate(timeout=300)
-    assert planner.returncode == 0, out[-3000:]
-    summary = json.loads((tmp_path / "mixed-run.json").read_text())
+    start_fleet(processes, mission, port, SPEEDUP)
+    rc, out, summary = run_planner(processes, "missions/mixed.xml", port, SPEEDUP, tmp_path, timeout=300)
+    assert rc == 0, out[-3000:]
     assert len(mission.tasks) > len(mission.aircraft)
     for task in mission.tasks:
         got = summary["tasks"][task.name]

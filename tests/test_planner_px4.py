@@ -2,13 +2,11 @@
 profile (custom_mode main/sub, mission seq 0 = first item), end to end."""
 from __future__ import annotations
 
-import json
-
 from pymavlink import mavutil
 
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port
+from .support import ROOT, free_udp_port, run_planner, start_fleet
 
 SPEEDUP = 20
 
@@ -16,17 +14,10 @@ SPEEDUP = 20
 def test_two_px4_planes_fly_the_mission_and_the_backup_takes_over(processes, tmp_path):
     mission = load_mission(ROOT / "missions" / "two-planes.xml")
     port = free_udp_port()
-    h = mission.home
-    processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
-                    "--autopilot", "px4", "--speedup", str(SPEEDUP),
-                    "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0")
-    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml",
-                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
-                              "--event", "75:kill:near", "--out", str(tmp_path),
-                              "--max-duration", "900")
-    out, _ = planner.communicate(timeout=240)
-    assert planner.returncode == 0, out[-3000:]
-    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
+    start_fleet(processes, mission, port, SPEEDUP, "--autopilot", "px4")
+    rc, out, summary = run_planner(processes, "missions/two-planes.xml", port, SPEEDUP, tmp_path,
+                                   "--event", "75:kill:near")
+    assert rc == 0, out[-3000:]
     assert summary["tasks"]["zone"]["status"] == "DONE"
     assert summary["tasks"]["zone"]["flown_by"] == ["near", "far"]
     assert summary["aircraft"]["near"]["status"] == "DEAD"
@@ -55,15 +46,10 @@ def test_two_copters_take_off_in_guided_then_fly_auto_and_hand_over(processes, t
     GUIDED, waits for the climb, then starts the mission in AUTO."""
     mission = load_mission(ROOT / "missions" / "two-copters.xml")
     port = free_udp_port()
-    h = mission.home
-    processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--multirotor", "2",
-                    "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0")
-    planner = processes.start("-m", "planner", "run", "missions/two-copters.xml",
-                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
-                              "--event", "60:kill:c1", "--out", str(tmp_path), "--max-duration", "900")
-    out, _ = planner.communicate(timeout=240)
-    assert planner.returncode == 0, out[-3000:]
-    summary = json.loads((tmp_path / "two-copters-run.json").read_text())
+    start_fleet(processes, mission, port, SPEEDUP)
+    rc, out, summary = run_planner(processes, "missions/two-copters.xml", port, SPEEDUP, tmp_path,
+                                   "--event", "60:kill:c1")
+    assert rc == 0, out[-3000:]
     assert summary["tasks"]["zone"]["status"] == "DONE"
     assert summary["tasks"]["zone"]["flown_by"] == ["c1", "c2"]
     log = mavutil.mavlink_connection(str(tmp_path / "two-copters.tlog"), dialect="ardupilotmega")
