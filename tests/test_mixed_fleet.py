@@ -48,3 +48,21 @@ def test_mixed_fleet_does_every_task_with_able_aircraft(processes, tmp_path):
         if m.get_srcSystem() == 255 and m.command == 19:       # NAV_LOITER_TIME
             hovers.append((m.target_system, m.seq, m.param1))
     assert sorted(p for _, _, p in set(hovers)) == durations
+
+
+def test_an_aircraft_is_only_given_what_it_can_finish_with_its_reserve(processes, tmp_path):
+    """'near' is the nearer aircraft but its declared endurance (110 s, 20 %
+    reserve) cannot cover the zone and the way back: 'far' must get it."""
+    text = (ROOT / "missions" / "two-planes.xml").read_text()
+    short = text.replace('standby="SB1" cruise_speed="15" color="green"/>',
+                         'standby="SB1" cruise_speed="15" color="green" endurance="110"/>')
+    assert short != text
+    path = tmp_path / "two-planes.xml"
+    path.write_text(short)
+    mission = load_mission(path)
+    port = free_udp_port()
+    start_fleet(processes, mission, port, SPEEDUP)
+    rc, out, summary = run_planner(processes, str(path), port, SPEEDUP, tmp_path)
+    assert rc == 0, out[-3000:]
+    assert summary["tasks"]["zone"]["flown_by"] == ["far"]
+    assert summary["tasks"]["zone"]["status"] == "DONE"

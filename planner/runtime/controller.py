@@ -23,7 +23,7 @@ from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import AUTOPILOT_COMPID, MAV
 from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, TaskStatus
 from ..profiles import Here, UnsupportedAutopilot, profile_for
-from ..routing import Objective, Vehicle, Work, plan_fleet
+from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet
 from ..tcas import Tcas, Track
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock
@@ -470,8 +470,15 @@ class MissionController:
                 for t in open_tasks]
         if len(open_tasks) > len(idle):
             return self._decide_routes(now, idle, open_tasks)
+        assignments = allocate(candidates, jobs, self.mission.priority_weight)
+        works = {t.name: self._work(t) for t in open_tasks}
+        if not all(one_task_feasible(self._router_vehicle(self.state.aircraft[a.aircraft]),
+                                     works[a.task]) for a in assignments):
+            # Some aircraft cannot finish its task with the reserve to get back:
+            # the paper's greedy again, among the pairs its battery allows.
+            return self._decide_routes(now, idle, open_tasks)
         decisions = []
-        for a in allocate(candidates, jobs, self.mission.priority_weight):
+        for a in assignments:
             ac, task = self.state.aircraft[a.aircraft], self.state.tasks[a.task]
             # A fresh zone is swept from the corner nearest the aircraft given it.
             self._lanes(task, (self.vehicle(ac).x, self.vehicle(ac).y), ac.spec.cruise_speed)
@@ -488,17 +495,8 @@ class MissionController:
         m = self.mission
         busy = [a for a in self.state.aircraft.values()
                 if a.status is AircraftStatus.WORKING and a.task is not None]
-        vehicles = []
-        for ac in idle + busy:
-            v = self.vehicle(ac)
-            battery = v.battery_remaining / 100 if v.battery_remaining >= 0 else 1.0
-            if ac in busy:
-                where = self.state.tasks[ac.task].lanes[-1].end
-            else:
-                where = (v.x, v.y)
-            vehicles.append(Vehicle(ac.name, where, ac.spec.cruise_speed, ac.spec.all_capabilities,
-                                    ac.spec.usable_time(battery),
-                                    m.waypoint(ac.spec.standby).xy))
+        vehicles = [self._router_vehicle(ac) for ac in idle]
+        vehicles += [self._router_vehicle(ac, self.state.tasks[ac.task].lanes[-1].end) for ac in busy]
         works = [self._work(t) for t in open_tasks]
         plan = plan_fleet(vehicles, works, Objective(m.objective.value), m.priority_weight)
         routes = {name: route for name, route in plan.routes.items() if route}
@@ -507,6 +505,9 @@ class MissionController:
                               f"{name}: {' -> '.join(r)} (done {plan.finish[name]:.0f} s)"
                               for name, r in routes.items())
                           + (f"; unassigned: {', '.join(plan.unassigned)}" if plan.unassigned else ""))
+        if plan.unassigned and not routes:
+            self.timeline.add(now, "plan", "planner", "no idle aircraft can finish "
+                              f"{', '.join(plan.unassigned)} with its reserve")
         decisions = []
         for ac in idle:
             route = routes.get(ac.name)
@@ -517,6 +518,16 @@ class MissionController:
             later = f", then {', '.join(route[1:])}" if len(route) > 1 else ""
             decisions.append((ac, task, f"first of its plan{later} ({m.objective.value})"))
         return decisions
+
+    def _router_vehicle(self, ac: Aircraft, where: tuple[float, float] | None = None) -> Vehicle:
+        """An aircraft as the router sees it: where it is (or will be free),
+        what it can do, and the flight time its battery leaves above the
+        reserve (from BATTERY_STATUS and the file's endurance)."""
+        v = self.vehicle(ac)
+        battery = v.battery_remaining / 100 if v.battery_remaining >= 0 else 1.0
+        return Vehicle(ac.name, where if where is not None else (v.x, v.y), ac.spec.cruise_speed,
+                       ac.spec.all_capabilities, ac.spec.usable_time(battery),
+                       self.mission.waypoint(ac.spec.standby).xy)
 
     def _work(self, task: Task) -> Work:
         """A task as the router sees it: where it starts and ends, how long."""
