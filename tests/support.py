@@ -66,3 +66,19 @@ def run_planner(processes: Processes, mission_file: str, port: int, speedup: flo
     summary_file = Path(out_dir) / f"{name}-run.json"
     summary = json.loads(summary_file.read_text()) if summary_file.exists() else None
     return planner.returncode, out, summary
+
+
+def need(module: str):
+    """Import a third-party client the interoperability tests drive. Outside
+    scripts/test a missing one skips with its name; under scripts/test
+    (MAVCOOP_STRICT=1, which installs them all) it is an error, so no
+    interop test can quietly vanish from CI."""
+    import importlib
+
+    import pytest
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        if os.environ.get("MAVCOOP_STRICT") == "1":
+            raise
+        pytest.skip(f"{module} is not installed (scripts/test installs it)", allow_module_level=True)

@@ -18,8 +18,9 @@ from pathlib import Path
 
 import pytest
 
-pexpect = pytest.importorskip("pexpect")
-pytest.importorskip("MAVProxy")
+from .support import need  # noqa: E402
+pexpect = need("pexpect")
+need("MAVProxy")
 
 from .support import free_udp_port  # noqa: E402
 from .test_interop_pymavlink import HOME, ITEMS, SPEEDUP, write_wpl  # noqa: E402

@@ -13,7 +13,8 @@ import time
 
 import pytest
 
-mavsdk = pytest.importorskip("mavsdk")
+from .support import need  # noqa: E402
+mavsdk = need("mavsdk")
 if not mavsdk.__version__.startswith("4."):
     pytest.skip(f"needs mavsdk 4.x, found {mavsdk.__version__}", allow_module_level=True)
 

@@ -14,10 +14,10 @@ import pytest
 
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port
+from .support import ROOT, free_udp_port, need
 
-pexpect = pytest.importorskip("pexpect")
-pytest.importorskip("MAVProxy")
+pexpect = need("pexpect")
+need("MAVProxy")
 from .test_interop_mavproxy import MAVPROXY  # noqa: E402
 
 pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="mavproxy.py not installed")

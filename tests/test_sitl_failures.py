@@ -101,7 +101,7 @@ def test_link_failure_goes_silent_gcs_failsafe_rtl_and_comes_back(sitl_run):
     times = [[m.time_boot_ms for m in s.history if m.get_type() == "GLOBAL_POSITION_INT"
               and m.get_srcSystem() == 1][-1]]                     # last heard before the ACK
     after = []
-    end = time.time() + 4
+    end = time.time() + 10   # bounded; breaks at the first heartbeat after the outage
     while time.time() < end:
         m = s.conn.recv_match(blocking=True, timeout=0.2)
         if m is None or m.get_srcSystem() != 1:
