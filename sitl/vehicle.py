@@ -139,6 +139,10 @@ class Vehicle:
         """Integrate the battery and react to threshold crossings."""
         k = self.ap.kin
         cur = B.phase_current("plane" if self.is_plane else "copter", self.ap.armed, k.airborne, k.vz)
+        capacity = self.params.get("BATT_CAPACITY")
+        if capacity > 0 and capacity != self.battery.capacity_mah:
+            # BATT_CAPACITY set in flight: the pack is re-rated, what was used stays used.
+            self.battery = replace(self.battery, capacity_mah=float(capacity))
         self.battery = B.step(self.battery, cur, dt)
         p = self.params
         level0 = self.bmon.level

@@ -3,6 +3,8 @@ rectangle and polygon surveys, footprint spacing, hover inspections): more
 tasks than aircraft, each task flown only by an aircraft able to do it."""
 from __future__ import annotations
 
+import json
+
 from pymavlink import mavutil
 
 from planner.mission.model import InspectTask
@@ -66,3 +68,50 @@ def test_an_aircraft_is_only_given_what_it_can_finish_with_its_reserve(processes
     assert rc == 0, out[-3000:]
     assert summary["tasks"]["zone"]["flown_by"] == ["far"]
     assert summary["tasks"]["zone"]["status"] == "DONE"
+
+
+def test_an_aircraft_whose_battery_will_not_last_is_relieved_before_it_fails(processes, tmp_path):
+    """The paper's reconfiguration phase. Mid-task, near's battery turns out
+    smaller than declared (the test lowers BATT_CAPACITY on the vehicle, as a
+    worn pack would read): the planner must see from BATTERY_STATUS that it
+    cannot finish and get back, send it to land, and hand its task to far,
+    which resumes at the first lane not flown, all before near's battery fails."""
+    import subprocess
+    import time
+
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    port, side = free_udp_port(), free_udp_port()
+    start_fleet(processes, mission, port, SPEEDUP, "--out", f"udp:127.0.0.1:{side}")
+    gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{side}", source_system=250, source_component=190,
+                                     dialect="ardupilotmega")
+    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--connect",
+                              f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP), "--out",
+                              str(tmp_path), "--max-duration", "900", stdin=subprocess.DEVNULL)
+    lines = []
+    for line in planner.stdout:
+        lines.append(line)
+        if " start " in line and "near" in line:
+            break
+    # near is on its survey now: re-rate its pack to what it has used so far
+    # plus a little (the freshest report: the socket holds older ones).
+    deadline = time.time() + 1.0
+    used = None
+    while time.time() < deadline:
+        m = gcs.recv_match(type="BATTERY_STATUS", blocking=True, timeout=0.2)
+        if m is not None and m.get_srcSystem() == 1:
+            used = m.current_consumed
+    assert used is not None and used > 50
+    gcs.mav.param_set_send(1, 1, b"BATT_CAPACITY", float(used + 120), 6)
+    out, _ = planner.communicate(timeout=240)
+    out = "".join(lines) + out
+    gcs.close()
+    assert planner.returncode == 0, out[-3000:]
+    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
+    assert summary["aircraft"]["near"]["death_reason"].startswith("relieved")
+    assert summary["tasks"]["zone"]["flown_by"] == ["near", "far"]
+    assert summary["tasks"]["zone"]["status"] == "DONE"
+    assert any(e["kind"] == "reconfig" for e in summary["timeline"])
+    # relieved before the battery itself failed: no failure text from near first
+    texts = [(e["kind"], e["text"]) for e in summary["timeline"] if e["subject"] == "near"]
+    i = next(k for k, (kind, _) in enumerate(texts) if kind == "reconfig")
+    assert not any("critical" in t.lower() or "failed" in t.lower() for _, t in texts[:i])

@@ -27,6 +27,7 @@ class VehicleState:
     vz: float = 0.0   # up m/s
     position_time: float = -1.0
     battery_remaining: int = -1
+    battery_time: int = 0        # BATTERY_STATUS.time_remaining, s (0 = not estimated)
     charge_state: int = 0
     landed_state: int = MAV.MAV_LANDED_STATE_UNDEFINED
     mission_seq: int = -1
@@ -94,6 +95,7 @@ class FleetTelemetry:
             s.position_time = now
         elif kind == "BATTERY_STATUS":
             s.battery_remaining, s.charge_state = msg.battery_remaining, msg.charge_state
+            s.battery_time = msg.time_remaining
         elif kind == "EXTENDED_SYS_STATE":
             s.landed_state = msg.landed_state
         elif kind == "MISSION_CURRENT":

@@ -23,7 +23,7 @@ from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import AUTOPILOT_COMPID, MAV
 from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, TaskStatus
 from ..profiles import Here, UnsupportedAutopilot, profile_for
-from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet
+from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, route_timing
 from ..tcas import Tcas, Track
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock
@@ -232,6 +232,7 @@ class MissionController:
             now = self.now()
             self._fire_events(now)
             self._watch_health(now)
+            self._watch_endurance(now)
             self._watch_standby(now)
             if self._death_pending:
                 await self._replan(now)
@@ -350,6 +351,34 @@ class MissionController:
                 ac.standby_pending = True
         finally:
             ac.reviving = False
+
+    def _watch_endurance(self, now: float) -> None:
+        """The paper's reconfiguration phase: a working aircraft whose battery
+        will not last to the end of its task and back is relieved before it
+        fails, when an idle aircraft can finish the task; it lands, and the
+        replacement resumes at the first lane not flown."""
+        idle = [a for a in self.state.aircraft.values() if a.idle]
+        if not idle:
+            return
+        for ac in self.state.aircraft.values():
+            if ac.status is not AircraftStatus.WORKING or ac.task is None or ac.profile is None:
+                continue
+            task = self.state.tasks[ac.task]
+            if not task.lanes or task.next_lane >= len(task.lanes):
+                continue
+            work = self._work(task)
+            if one_task_feasible(self._router_vehicle(ac), work):
+                continue
+            able = [b for b in idle if one_task_feasible(self._router_vehicle(b), work)]
+            if not able:
+                continue
+            _, need, back = route_timing(self._router_vehicle(ac), [work])
+            self.timeline.add(now, "reconfig", ac.name,
+                              f"battery {self.vehicle(ac).battery_remaining} % leaves "
+                              f"{self._usable_time(ac):.0f} s above the reserve; {task.name} needs "
+                              f"{need + back:.0f} s with the way back: relieved, landing")
+            self._declare_dead(now, ac, "relieved: its battery would not last the task")
+            self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
 
     def _declare_dead(self, now: float, ac: Aircraft, reason: str) -> None:
         v = self.vehicle(ac)
@@ -523,11 +552,24 @@ class MissionController:
         """An aircraft as the router sees it: where it is (or will be free),
         what it can do, and the flight time its battery leaves above the
         reserve (from BATTERY_STATUS and the file's endurance)."""
-        v = self.vehicle(ac)
-        battery = v.battery_remaining / 100 if v.battery_remaining >= 0 else 1.0
-        return Vehicle(ac.name, where if where is not None else (v.x, v.y), ac.spec.cruise_speed,
-                       ac.spec.all_capabilities, ac.spec.usable_time(battery),
+        return Vehicle(ac.name, where if where is not None else (self.vehicle(ac).x, self.vehicle(ac).y),
+                       ac.spec.cruise_speed, ac.spec.all_capabilities, self._usable_time(ac),
                        self.mission.waypoint(ac.spec.standby).xy)
+
+    def _usable_time(self, ac: Aircraft) -> float:
+        """Seconds of flight left above the reserve. The vehicle's own
+        estimate (BATTERY_STATUS.time_remaining at its present draw) scaled
+        to the reserve when it gives one, else the file's endurance times
+        the charge left; the smaller of the two when both are known."""
+        v = self.vehicle(ac)
+        if v.battery_remaining < 0:
+            return ac.spec.usable_time(1.0)
+        charge = v.battery_remaining / 100
+        model = ac.spec.usable_time(charge)
+        if v.battery_time > 0 and charge > 0:
+            own = v.battery_time * max(0.0, charge - ac.spec.reserve) / charge
+            return min(model, own)
+        return model
 
     def _work(self, task: Task) -> Work:
         """A task as the router sees it: where it starts and ends, how long."""
