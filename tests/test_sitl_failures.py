@@ -101,6 +101,7 @@ def test_link_failure_goes_silent_gcs_failsafe_rtl_and_comes_back(sitl_run):
     times = [[m.time_boot_ms for m in s.history if m.get_type() == "GLOBAL_POSITION_INT"
               and m.get_srcSystem() == 1][-1]]                     # last heard before the ACK
     after = []
+    back_on_air = False
     end = time.time() + 10   # bounded; breaks at the first heartbeat after the outage
     while time.time() < end:
         m = s.conn.recv_match(blocking=True, timeout=0.2)
@@ -108,7 +109,9 @@ def test_link_failure_goes_silent_gcs_failsafe_rtl_and_comes_back(sitl_run):
             continue
         if m.get_type() == "GLOBAL_POSITION_INT":
             times.append(m.time_boot_ms)
-        if len(times) >= 2 and times[-1] - times[-2] > 5000:
+            # the first position after a gap of more than 5 s: the link is back
+            back_on_air = back_on_air or (len(times) >= 2 and times[-1] - times[-2] > 5000)
+        if back_on_air:
             after.append(m)
             if m.get_type() == "HEARTBEAT":
                 break
