@@ -11,12 +11,13 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from sitl.autopilot.nav import wind_vector
-from sitl.fleet import Fleet
 from sitl.geo import Geo
 from sitl.mavlink.mission_server import (ACCEPTED, DENIED, ERROR, FENCE, RALLY, UNSUPPORTED, UNSUPPORTED_FRAME,
                                          MissionServer)
 from sitl.mission_item import MissionItem
 from sitl.testing import FakeGCS, mission_items
+
+from .sitl_sim import Sim as BaseSim
 
 HOME = (43.5645, 1.4790, 150.0)
 GEO = Geo(*HOME)
@@ -126,51 +127,11 @@ def test_write_partial_list_replaces_and_appends():
 
 
 # ---------------------------------------------------------------- execution (pure, in-process fleet)
-class Sim:
+class Sim(BaseSim):
+    """The shared in-process fleet, checked every half second of sim time."""
+
     def __init__(self, kinds):
-        self.fleet = Fleet(GEO, kinds, spacing=0.0)
-        self.g = FakeGCS()
-        self.log = {v.sysid: [] for v in self.fleet.vehicles}
-
-    def v(self, sysid=1):
-        return self.fleet.by_sysid(sysid)
-
-    def send(self, msg, sysid=1):
-        out = self.v(sysid).handle(self.g.wire(msg), self.fleet.t)
-        self.log[sysid] += out
-        return out
-
-    def cmd(self, command, *p, sysid=1):
-        p = list(p) + [0.0] * (7 - len(p))
-        return self.send(mav.MAVLink_command_long_message(sysid, 1, command, 0, *p), sysid)[0].result
-
-    def upload(self, wps, sysid=1, mtype=0):
-        items = mission_items(sysid, HOME, wps)
-        self.send(mav.MAVLink_mission_count_message(sysid, 1, len(items), 0), sysid)
-        for it in items:
-            out = self.send(it, sysid)
-        assert out[0].get_type() == "MISSION_ACK" and out[0].type == 0
-
-    def run(self, seconds, until=None):
-        end = self.fleet.t + seconds
-
-        def on_tick(t):
-            for v in self.fleet.vehicles:
-                self.log[v.sysid] += v.tick(t)
-        while self.fleet.t < end - 1e-9:
-            self.fleet.advance_to(min(end, self.fleet.t + 0.5), on_tick)
-            if until is not None and until():
-                return True
-        return False
-
-    def msgs(self, typ, sysid=1):
-        return [m for m in self.log[sysid] if m.get_type() == typ]
-
-    def reached(self, sysid=1):
-        return [m.seq for m in self.msgs("MISSION_ITEM_REACHED", sysid)]
-
-    def last_current(self, sysid=1):
-        return self.msgs("MISSION_CURRENT", sysid)[-1]
+        super().__init__(kinds, step=0.5)
 
 
 def _copter_go(sim, wps):

@@ -20,6 +20,7 @@ from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPla
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync  # noqa: E402
 
 from .support import free_udp_port  # noqa: E402
+from .test_interop_mavsdk import first  # noqa: E402
 
 SPEEDUP = 10
 HOME = (43.5645, 1.4790, 150.0)
@@ -32,17 +33,6 @@ def start_sitl(processes, vehicle: str) -> int:
     line = proc.stdout.readline()
     assert re.search(rf"sysid=1 type=multirotor api=\S+->127\.0\.0\.1:{port}.* autopilot=px4", line), line
     return port
-
-
-async def first(gen, cond=lambda v: True, timeout=10.0):
-    async def go():
-        async for v in gen:
-            if cond(v):
-                return v
-    try:
-        return await asyncio.wait_for(go(), timeout)
-    finally:
-        await gen.aclose()
 
 
 def item(dlat, dlon, alt, action=MissionItem.VehicleAction.NONE):
