@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pymavlink import mavutil
+
 from .link.command_client import CommandTransaction
 from .link.wire import AUTOPILOT_COMPID, MAV, MissionItem
 
@@ -32,6 +34,20 @@ class AutopilotProfile:
     # True when the vehicle must be flown up in GUIDED before AUTO (ArduCopter
     # refuses to arm in AUTO); the controller waits for the climb, then starts.
     climbs_before_mission: bool = False
+    # Modes the planner itself puts the vehicle in (mission, loiter, the
+    # advisories' and take-off's modes). Any other mode in flight means the
+    # vehicle left the planner's mission on its own: its failsafe (RTL, LAND),
+    # a pilot or another ground station took it.
+    planner_modes: frozenset[int] = frozenset({10, 12, 13, 15})   # AUTO LOITER TAKEOFF GUIDED
+
+    def mode_name(self, custom_mode: int) -> str:
+        return mavutil.mode_mapping_apm.get(custom_mode, f"mode {custom_mode}")
+
+    def left_mission(self, base_mode: int, custom_mode: int) -> str:
+        """The mode's name when it is not one the planner flies in, else ""."""
+        if not base_mode & MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED or custom_mode in self.planner_modes:
+            return ""
+        return self.mode_name(custom_mode)
 
     def _cmd(self, sysid: int, command: int, *params: float, **kw) -> CommandTransaction:
         return CommandTransaction(sysid, AUTOPILOT_COMPID, command, params, **kw)
@@ -99,6 +115,10 @@ class ArduCopterProfile(AutopilotProfile):
     puts it back in AUTO, which resumes the current mission item."""
 
     climbs_before_mission: bool = True
+    planner_modes: frozenset[int] = frozenset({3, 4, 5})         # AUTO GUIDED LOITER
+
+    def mode_name(self, custom_mode: int) -> str:
+        return mavutil.mode_mapping_acm.get(custom_mode, f"mode {custom_mode}")
 
     def launch(self, sysid: int, takeoff_altitude: float) -> list[CommandTransaction]:
         return [self.set_mode(sysid, COPTER_GUIDED), self.arm(sysid),
@@ -125,6 +145,9 @@ class Px4Profile(AutopilotProfile):
     AUTO.LOITER at that altitude (Commander.cpp, navigator_main.cpp), so an
     advisory leaves the mission and its end resumes it in AUTO.MISSION."""
 
+    def mode_name(self, custom_mode: int) -> str:
+        return mavutil.interpret_px4_mode(MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode)
+
     def set_mode(self, sysid: int, custom_mode: int) -> CommandTransaction:
         main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
         return self._cmd(sysid, MAV.MAV_CMD_DO_SET_MODE,
@@ -147,7 +170,8 @@ def px4_mode(main: int, sub: int = 0) -> int:
 
 ARDUPLANE = AutopilotProfile("ArduPlane", auto_mode=10, loiter_mode=12, home_at_seq0=True)
 ARDUCOPTER = ArduCopterProfile("ArduCopter", auto_mode=3, loiter_mode=5, home_at_seq0=True)
-PX4 = Px4Profile("PX4", auto_mode=px4_mode(4, 4), loiter_mode=px4_mode(4, 3), home_at_seq0=False)
+PX4 = Px4Profile("PX4", auto_mode=px4_mode(4, 4), loiter_mode=px4_mode(4, 3), home_at_seq0=False,
+                 planner_modes=frozenset({px4_mode(4, 2), px4_mode(4, 3), px4_mode(4, 4)}))
 
 MULTIROTORS = (MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
                MAV.MAV_TYPE_TRICOPTER)

@@ -110,3 +110,42 @@ def test_quit_leaves_the_working_aircraft_loitering(processes, tmp_path):
                 and m.command == 176:
             loiter_acked = m.result == 0
     assert loiter_sent and loiter_acked
+
+
+def _set_param(port: int, name: str, value: float) -> None:
+    """PARAM_SET on a vehicle's API link (the vehicle sends it to `port`),
+    as MAVProxy's `param set` does, waiting for the vehicle's PARAM_VALUE echo."""
+    from pymavlink import mavutil
+    link = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=250,
+                                      dialect="ardupilotmega")
+    try:
+        link.wait_heartbeat(timeout=30)
+        for _ in range(20):
+            link.mav.param_set_send(1, 1, name.encode(), value,
+                                    mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
+            echo = link.recv_match(type="PARAM_VALUE", blocking=True, timeout=1)
+            if echo is not None and echo.param_id == name and abs(echo.param_value - value) < 1e-3:
+                return
+        raise AssertionError(f"{name} was not echoed")
+    finally:
+        link.close()
+
+
+def test_aircraft_whose_own_failsafe_takes_it_home_leaves_its_task(processes, tmp_path):
+    """Its low-battery failsafe switches `near` to RTL in mid-survey; nobody
+    killed it and its battery is not critical, yet it no longer flies the
+    planner's mission, so the planner must count it out and send the backup."""
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    port, api = free_udp_port(), free_udp_port()
+    start_fleet(processes, mission, port, SPEEDUP, "--api-port-base", str(api))
+    # low battery once less than 4650 of its 5000 mAh remain, for 10 s
+    _set_param(api, "BATT_LOW_MAH", 4650)
+    rc, out, summary = run_planner(processes, "missions/two-planes.xml", port, SPEEDUP, tmp_path)
+    assert rc == 0, out[-3000:]
+    near = summary["aircraft"]["near"]
+    assert near["status"] == "DEAD" and "left the mission: RTL" in near["death_reason"], near
+    task = summary["tasks"]["zone"]
+    assert task["status"] == "DONE" and task["flown_by"] == ["near", "far"], task
+    events = [(e["kind"], e["subject"], e["text"]) for e in summary["timeline"]]
+    i_dead = next(i for i, (k, s, t) in enumerate(events) if s == "near" and t.startswith("WORKING -> DEAD"))
+    assert any(k == "takeover" and s == "far" for k, s, _ in events[i_dead:])

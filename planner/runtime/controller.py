@@ -335,6 +335,13 @@ class MissionController:
             return f"no heartbeat for {now - v.heard:.1f} s"
         if v.battery_failing:
             return f"battery {MAV.enums['MAV_BATTERY_CHARGE_STATE'][v.charge_state].name.split('_')[-1]}"
+        if ac.profile is not None and ac.status in (AircraftStatus.ALIVE, AircraftStatus.WORKING) \
+                and v.airborne:
+            mode = ac.profile.left_mission(v.base_mode, v.custom_mode)
+            if mode:
+                # Its own failsafe, a pilot or another GCS took it: the planner
+                # no longer flies it, so its task must move on.
+                return f"left the mission: {mode}"
         if v.system_status in (MAV.MAV_STATE_CRITICAL, MAV.MAV_STATE_EMERGENCY):
             return f"system status {MAV.enums['MAV_STATE'][v.system_status].name}"
         if ac.status not in (AircraftStatus.UNSTARTED, AircraftStatus.DEAD) and v.has_position \
