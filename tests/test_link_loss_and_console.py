@@ -149,3 +149,39 @@ def test_aircraft_whose_own_failsafe_takes_it_home_leaves_its_task(processes, tm
     events = [(e["kind"], e["subject"], e["text"]) for e in summary["timeline"]]
     i_dead = next(i for i, (k, s, t) in enumerate(events) if s == "near" and t.startswith("WORKING -> DEAD"))
     assert any(k == "takeover" and s == "far" for k, s, _ in events[i_dead:])
+
+
+def test_operator_adds_a_task_at_run_time_and_the_idle_aircraft_flies_it(processes, tmp_path):
+    import subprocess
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    port = free_udp_port()
+    start_fleet(processes, mission, port, SPEEDUP)
+    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--interactive",
+                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
+                              "--out", str(tmp_path), "--max-duration", "900",
+                              stdin=subprocess.PIPE)
+    lines: list[str] = []
+    typed = threading.Event()
+
+    def reader() -> None:
+        for line in planner.stdout:
+            lines.append(line)
+            if "allocate" in line and not typed.is_set():
+                typed.set()
+                planner.stdin.write("add survey bad corner1=Z1 corner2=NOWHERE spacing=80 priority=1\n"
+                                    "add waypoint Z3 x=300 y=560 alt=80\n"
+                                    "add survey east corner1=Z2 corner2=Z3 spacing=120 priority=2 "
+                                    "aircraft_type=fixedwing\n")
+                planner.stdin.flush()
+
+    t = threading.Thread(target=reader, daemon=True)
+    t.start()
+    planner.wait(timeout=240)
+    t.join(timeout=5)
+    out = "".join(lines)
+    assert planner.returncode == 0, out[-3000:]
+    assert "add survey bad refused" in out and "NOWHERE" in out
+    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
+    assert set(summary["tasks"]) == {"zone", "east"}
+    assert summary["tasks"]["zone"] == {**summary["tasks"]["zone"], "status": "DONE", "flown_by": ["near"]}
+    assert summary["tasks"]["east"]["status"] == "DONE" and summary["tasks"]["east"]["flown_by"] == ["far"]

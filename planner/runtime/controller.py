@@ -300,6 +300,21 @@ class MissionController:
             return f"land sent to {name}"
         return f"unknown action {action!r} (kill, revive, land)"
 
+    def amend(self, mission: Mission) -> str:
+        """Fly `mission` from now on: the running one with a waypoint or task
+        added by the operator (checked by planner.mission.amend). New tasks
+        start UNALLOCATED and go to the next allocation."""
+        added = [t for t in mission.tasks if t.name not in self.state.tasks]
+        self.mission = mission
+        self.builder = MissionBuilder(mission, self.origin)
+        now = self.now()
+        for spec in added:
+            self.state.tasks[spec.name] = Task(spec)
+            self.timeline.add(now, "operator", spec.name,
+                              f"task added: {type(spec).__name__} priority {spec.priority:g}")
+        self.state.version += 1
+        return f"added {', '.join(t.name for t in added)}" if added else "mission amended"
+
     async def _send_and_log(self, ac: Aircraft, txn: CommandTransaction) -> None:
         await self._send_all_and_log(ac, [txn])
 

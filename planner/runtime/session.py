@@ -13,6 +13,8 @@ from ..clock import MissionClock
 from ..errors import MavcoopError
 from ..link.hub import Hub
 from ..link.tlog import TlogWriter
+from ..mission.amend import USAGE as ADD_USAGE
+from ..mission.amend import AmendError, amend, parse_add_command
 from ..mission.model import Mission
 from ..report.mapplot import MapData, draw
 from .controller import MissionController, OperatorEvent, RunError, RunOptions
@@ -49,7 +51,8 @@ def parse_event(text: str) -> OperatorEvent:
 
 
 async def _prompt(controller: MissionController) -> None:
-    """Operator console on stdin: kill / revive / land NAME, status, quit.
+    """Operator console on stdin: kill / revive / land NAME, add a waypoint
+    or task, status, quit.
 
     stdin is read by a daemon thread (a blocking readline in the default
     executor would keep the process alive after the run ends)."""
@@ -62,6 +65,7 @@ async def _prompt(controller: MissionController) -> None:
         loop.call_soon_threadsafe(lines.put_nowait, "")
 
     threading.Thread(target=read, name="operator-console", daemon=True).start()
+    document = Path(controller.mission.source).read_bytes()
     while True:
         line = await lines.get()
         if not line:
@@ -71,13 +75,22 @@ async def _prompt(controller: MissionController) -> None:
             continue
         if words[0] in ("kill", "revive", "land") and len(words) == 2:
             print(controller.operator(words[0], words[1]), flush=True)
+        elif words[0] == "add":
+            try:
+                document, mission = amend(document, controller.mission.source,
+                                          parse_add_command(line.strip()[3:]))
+            except AmendError as exc:
+                print(exc, flush=True)
+            else:
+                print(controller.amend(mission), flush=True)
         elif words[0] == "status":
             print(status_table(controller), flush=True)
         elif words[0] in ("quit", "exit"):
             controller.stop("operator quit")
             return
         else:
-            print("commands: kill NAME | revive NAME | land NAME | status | quit", flush=True)
+            print("commands: kill NAME | revive NAME | land NAME | status | quit | "
+                  f"{ADD_USAGE}", flush=True)
 
 
 def status_table(c: MissionController) -> str:
