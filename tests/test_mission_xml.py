@@ -160,6 +160,7 @@ BROKEN_EXPECTED: dict[str, list[tuple[int, str]]] = {
     "nan_coordinate.xml": [(7, "waypoint 'STDBY2': y='NaN' is not a finite number")],
     "inf_speed.xml": [(12, "aircraft 'red': cruise_speed='INF' is not a finite number")],
     "zero_spacing.xml": [(16, "spacing=0 must be > 0")],
+    "zero_max_aircraft.xml": [(16, "attribute 'max_aircraft': '0' is not a valid value")],
     "negative_speed.xml": [(13, "cruise_speed=-3 must be > 0")],
     "degenerate_rectangle.xml": [(16, "degenerate rectangle (320 m x 0 m)")],
     "bad_latitude.xml": [(3, "lat=143.5 must be within -90..90")],

@@ -188,6 +188,7 @@ class SurveyTask:
     ``hfov`` (degrees) and ``side_overlap`` say so and ``spacing`` is the
     one computed from them at the survey altitude. ``needs``: capabilities
     the aircraft must have beyond being of ``aircraft_type``.
+    ``max_aircraft``: how many aircraft may split the zone between them.
     """
 
     name: str
@@ -202,6 +203,7 @@ class SurveyTask:
     hfov: float | None = None
     side_overlap: float | None = None
     needs: frozenset[str] = frozenset()
+    max_aircraft: int = 1     # >1: the zone may be shared when that finishes sooner
 
     @property
     def is_polygon(self) -> bool:

@@ -573,7 +573,8 @@ class _Builder:
         return SurveyTask(name, c1, c2, spacing, priority, kind,  # type: ignore[arg-type]
                           altitude, el.sourceline or 0, vertex_names,
                           hfov if given_footprint else None,
-                          overlap if given_footprint else None, needs)
+                          overlap if given_footprint else None, needs,
+                          _int_or_none(el.get("max_aircraft")) or 1)
 
     def _polygon(self, el: etree._Element, vertex_names: tuple[str, ...],
                  waypoints: dict[str, Waypoint]) -> bool:

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import asyncio
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ..allocation import Candidate, Job, allocate
 from ..clock import MissionClock
-from ..coverage import Lane, lanes_length, polygon_lanes, turn_radius
+from ..coverage import Lane, lanes_length, plan_split, polygon_lanes, should_split, turn_radius
 from ..errors import MavcoopError
 from ..geo import GeoOrigin
 from ..link.command_client import CommandOutcome, CommandTransaction
@@ -21,7 +21,7 @@ from ..link.hub import Hub
 from ..link.mission_client import MissionUpload, TransferOutcome
 from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import AUTOPILOT_COMPID, MAV
-from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, TaskStatus
+from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, SurveyTask, TaskStatus
 from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, route_timing
 from ..tcas import Tcas, Track
@@ -468,6 +468,11 @@ class MissionController:
                           f"{task.name}: lane {lane + 1} of {len(task.lanes)} flown")
         if task.next_lane >= len(task.lanes):
             self.state.set_task(now, task, TaskStatus.DONE, f"last lane flown by {ac.name}")
+            parent = self.state.tasks.get(task.parent) if task.parent else None
+            if parent is not None and all(self.state.tasks[p].status is TaskStatus.DONE
+                                          for p in parent.parts):
+                parent.next_lane = len(parent.lanes)
+                self.state.set_task(now, parent, TaskStatus.DONE, f"every part flown")
             ac.task = None
             task.aircraft = None
             self.state.set_aircraft(now, ac, AircraftStatus.ALIVE, f"back to {ac.spec.standby}")
@@ -529,11 +534,57 @@ class MissionController:
             # the paper's greedy again, among the pairs its battery allows.
             return self._decide_routes(now, idle, open_tasks)
         decisions = []
+        spare = [a for a in idle if a.name not in {x.aircraft for x in assignments}]
         for a in assignments:
             ac, task = self.state.aircraft[a.aircraft], self.state.tasks[a.task]
             # A fresh zone is swept from the corner nearest the aircraft given it.
             self._lanes(task, (self.vehicle(ac).x, self.vehicle(ac).y), ac.spec.cruise_speed)
-            decisions.append((ac, task, a.reason))
+            shared = self._share_zone(now, task, ac, spare) if spare else []
+            decisions += shared or [(ac, task, a.reason)]
+        return decisions
+
+    def _share_zone(self, now: float, task: Task, ac: Aircraft,
+                    spare: list[Aircraft]) -> list[tuple[Aircraft, Task, str]]:
+        """Aircraft left over once every task has one may help with a fresh
+        zone that allows it (max_aircraft > 1) when splitting its lanes into
+        contiguous strips (coverage.plan_split) finishes it at least 10 %
+        sooner. The zone then becomes parts, each a task of its own, and the
+        helpers chosen are taken from `spare`. [] when it stays whole."""
+        spec = task.spec
+        if not isinstance(spec, SurveyTask) or spec.max_aircraft < 2 or task.flown_by \
+                or task.parts or task.parent:
+            return []
+        centre = self.mission.task_point(spec)
+        helpers = sorted((b for b in spare if self.mission.can_do(b.spec, spec)),
+                         key=lambda b: math.hypot(self.vehicle(b).x - centre[0],
+                                                  self.vehicle(b).y - centre[1]))
+        crew = [ac, *helpers[:spec.max_aircraft - 1]]
+        if len(crew) < 2:
+            return []
+        starts = [(self.vehicle(b).x, self.vehicle(b).y) for b in crew]
+        speeds = [b.spec.cruise_speed for b in crew]
+        alone = plan_split(task.lanes, starts[:1], speeds[:1], 1).finish
+        k = should_split(task.lanes, starts, speeds, min_gain=0.1 * alone)
+        if k < 2:
+            return []
+        split = plan_split(task.lanes, starts, speeds, k)
+        parts = [(crew[who], Task(replace(spec, name=f"{task.name}/{i}", max_aircraft=1),
+                                  lanes=[Lane(j, lane.start, lane.end) for j, lane in enumerate(lanes)],
+                                  parent=task.name))
+                 for i, (lanes, who) in enumerate(zip(split.groups, split.aircraft), start=1)]
+        if not all(one_task_feasible(self._router_vehicle(b), self._work(part)) for b, part in parts):
+            return []   # someone's battery would not last its strip: keep the zone whole
+        self.timeline.add(now, "split", task.name,
+                          f"shared by {k} aircraft: done in {split.finish:.0f} s, not {alone:.0f} s")
+        decisions = []
+        for i, (b, part) in enumerate(parts, start=1):
+            self.state.tasks[part.name] = part
+            task.parts.append(part.name)
+            task.flown_by.append(b.name)
+            decisions.append((b, part, f"strip {i} of {k} of {task.name}"))
+            if b in spare:
+                spare.remove(b)
+        self.state.set_task(now, task, TaskStatus.ALLOCATED, f"split into {', '.join(task.parts)}")
         return decisions
 
     def _decide_routes(self, now: float, idle: list[Aircraft],
@@ -704,7 +755,7 @@ class MissionController:
         alive = [a.spec for a in self.state.aircraft.values() if a.status is not AircraftStatus.DEAD]
         stuck = [t for t in tasks if t.status is not TaskStatus.DONE
                  and not any(self.mission.can_do(spec, t.spec) for spec in alive)]
-        if stuck and all(t.status is not TaskStatus.ALLOCATED for t in tasks):
+        if stuck and all(t.status is not TaskStatus.ALLOCATED for t in tasks if not t.parts):
             names = ", ".join(t.name for t in stuck)
             self.finished_reason = f"no aircraft left able to do {names}"
             self.timeline.add(self.now(), "end", "planner", self.finished_reason)

@@ -43,6 +43,10 @@ class Task:
     lanes: list[Lane] = field(default_factory=list)
     next_lane: int = 0            # the first lane not yet flown
     flown_by: list[str] = field(default_factory=list)
+    # A zone shared between aircraft: the parent keeps the whole zone's lanes
+    # and is DONE when every part is; each part is a task of its own.
+    parts: list[str] = field(default_factory=list)
+    parent: str | None = None
 
     @property
     def name(self) -> str:
