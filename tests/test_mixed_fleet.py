@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from pymavlink import mavutil
 
 from planner.mission.model import InspectTask
@@ -15,12 +16,18 @@ from .support import ROOT, free_udp_port, run_planner, start_fleet
 SPEEDUP = 20
 
 
-def test_mixed_fleet_does_every_task_with_able_aircraft(processes, tmp_path):
+@pytest.mark.parametrize("autopilot, family", [("ardupilot", {"ArduPlane", "ArduCopter"}),
+                                               ("px4", {"PX4"})])
+def test_mixed_fleet_does_every_task_with_able_aircraft(processes, tmp_path, autopilot, family):
     mission = load_mission(ROOT / "missions" / "mixed.xml")
     port = free_udp_port()
-    start_fleet(processes, mission, port, SPEEDUP)
+    start_fleet(processes, mission, port, SPEEDUP, "--autopilot", autopilot)
     rc, out, summary = run_planner(processes, "missions/mixed.xml", port, SPEEDUP, tmp_path, timeout=300)
     assert rc == 0, out[-3000:]
+    # each vehicle was flown through the profile its HEARTBEAT asked for
+    heard = {e["text"].split("heard: ")[1].split(",")[0] for e in summary["timeline"]
+             if e["kind"] == "connect" and "heard: " in e["text"]}
+    assert heard == family, heard
     assert len(mission.tasks) > len(mission.aircraft)
     for task in mission.tasks:
         got = summary["tasks"][task.name]
