@@ -17,10 +17,11 @@ from typing import Any, Callable, Protocol
 from ..clock import MissionClock
 from .tlog import TlogWriter
 from .transport import Address, Transport, open_transport
-from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV
+from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV, gcs_heartbeat
 
 log = logging.getLogger(__name__)
 TICK_WALL = 0.005   # how often transactions are ticked, wall seconds
+HEARTBEAT_PERIOD = 1.0   # mission seconds between the GCS's own HEARTBEATs (MAVLink: 1 Hz)
 
 
 class Transaction(Protocol):
@@ -67,6 +68,7 @@ class Hub:
         self.sent = 0
         self.received = 0
         self.bad_packets = 0
+        self._next_heartbeat = 0.0
 
     # -- links -------------------------------------------------------------
     async def connect(self, url: str) -> Transport:
@@ -151,6 +153,23 @@ class Hub:
             self.tlog.write(data)
         return True
 
+    def broadcast(self, msg) -> int:
+        """Send `msg` once to every peer of every link: the one remote end of
+        a `udpout`, `tcp` or serial link (even before it has said anything,
+        which is how a vehicle that only listens learns where we are), and
+        each vehicle address learned on a `udpin` or `tcpin` link."""
+        data = self.pack(msg)
+        count = 0
+        for transport in self.transports:
+            peers = {r.address for r in self.routes.values() if r.transport is transport} or {None}
+            for address in peers:
+                transport.send(data, address)
+                count += 1
+        self.sent += count
+        if self.tlog is not None:
+            self.tlog.write(data)
+        return count
+
     def _send_all(self, sysid: int, messages: list) -> None:
         for m in messages:
             self.send(sysid, m)
@@ -181,6 +200,9 @@ class Hub:
     async def _tick_loop(self) -> None:
         while True:
             await asyncio.sleep(TICK_WALL)
+            if self.clock.now() >= self._next_heartbeat:
+                self._next_heartbeat = self.clock.now() + HEARTBEAT_PERIOD
+                self.broadcast(gcs_heartbeat())
             if not self._active:
                 continue
             now = self.clock.now()

@@ -46,6 +46,14 @@ class MissionItem:
                    x=msg.x, y=msg.y, z=msg.z, autocontinue=msg.autocontinue)
 
 
+def gcs_heartbeat() -> mavlink.MAVLink_message:
+    """The planner's own HEARTBEAT, as a GCS sends it (QGroundControl, MAVProxy):
+    type GCS, autopilot INVALID, no mode. Autopilots keep their GCS failsafe on
+    it, and a vehicle reached by `udpout` only hears of the planner through it."""
+    return mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
+                                             0, 0, mavlink.MAV_STATE_ACTIVE, 3)
+
+
 def enum_name(enum: str, value: int) -> str:
     """MAV_MISSION_RESULT 13 -> 'MAV_MISSION_INVALID_SEQUENCE' (or the number)."""
     entry = mavlink.enums.get(enum, {}).get(value)
