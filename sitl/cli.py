@@ -91,6 +91,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--api-port-base", type=int, default=14540, help="API link to 127.0.0.1:BASE+i; 0 = off")
     ap.add_argument("--out", action="append", default=[], help="extra udp:HOST:PORT destination (repeat)")
     ap.add_argument("--bind", default="127.0.0.1", help="local address of the vehicle sockets")
+    ap.add_argument("--listen-port-base", type=int, default=0, metavar="BASE",
+                    help="vehicle i also listens on UDP BASE+i (PX4 SITL's 18570+i) and answers whoever "
+                         "talks to it there, e.g. a planner's udpout:HOST:BASE+i; 0 = off")
     ap.add_argument("--seed", type=int, default=0, help="random seed (initial heading jitter)")
     ap.add_argument("--spacing", type=float, default=5.0, help="metres east between parked vehicles")
     ap.add_argument("--autopilot", choices=AUTOPILOTS, default="ardupilot",
@@ -114,6 +117,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         ap.error("sysids must stay within 1..254")
     if not 0 <= ns.api_port_base <= 65535 - len(ns.vehicles):
         ap.error("--api-port-base out of range")
+    if not 0 <= ns.listen_port_base <= 65535 - len(ns.vehicles):
+        ap.error("--listen-port-base out of range")
     try:
         ns.gcs_addr = None if ns.gcs == "none" else _udp(ns.gcs, "--gcs")
         ns.out_addrs = [_udp(o, "--out") for o in ns.out]
@@ -151,7 +156,7 @@ async def _amain(ns: argparse.Namespace) -> int:
         if ns.api_port_base:
             dests.append(("api", ("127.0.0.1", ns.api_port_base + i)))
         dests += [(f"out{j}", d) for j, d in enumerate(ns.out_addrs)]
-        if not dests:
+        if not dests and not ns.listen_port_base:
             dests.append(("link", None))   # still reachable by whoever talks to it
 
         def on_message(m, link, v=v):
@@ -163,6 +168,11 @@ async def _amain(ns: argparse.Namespace) -> int:
         for name, d in dests:
             _, proto = await loop.create_datagram_endpoint(
                 lambda name=name, d=d: Link(name, v.sysid, d, on_message, clock.wall), local_addr=(ns.bind, 0))
+            lst.append(proto)
+        if ns.listen_port_base:
+            _, proto = await loop.create_datagram_endpoint(
+                lambda: Link("listen", v.sysid, None, on_message, clock.wall),
+                local_addr=(ns.bind, ns.listen_port_base + i))
             lst.append(proto)
         links[v.sysid] = lst
         fam = getattr(v, "autopilot_family", "ardupilot")
