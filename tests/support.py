@@ -21,9 +21,11 @@ class Processes:
     def __init__(self) -> None:
         self.procs: list[subprocess.Popen] = []
 
-    def start(self, *args: str, **kw) -> subprocess.Popen:
+    def start(self, *args: str, wrap: tuple[str, ...] = (), **kw) -> subprocess.Popen:
+        """`python ARGS`, after `wrap` (e.g. `ip netns exec NS`, which execs
+        python in place, so signals still reach it)."""
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        proc = subprocess.Popen([sys.executable, *args], cwd=ROOT, env=env,
+        proc = subprocess.Popen([*wrap, sys.executable, *args], cwd=ROOT, env=env,
                                 stdout=kw.pop("stdout", subprocess.PIPE),
                                 stderr=kw.pop("stderr", subprocess.STDOUT), text=True, **kw)
         self.procs.append(proc)
@@ -43,24 +45,32 @@ class Processes:
 
 
 
-def start_fleet(processes: Processes, mission, port: int, speedup: float, *extra: str):
+def start_fleet(processes: Processes, mission, port: int | None, speedup: float, *extra: str,
+                sysids: range | None = None, gcs_host: str = "127.0.0.1", wrap: tuple[str, ...] = ()):
     """`python -m sitl` with one vehicle per aircraft of `mission` (by sysid),
-    at the mission's home, sending its GCS link to 127.0.0.1:`port`."""
+    at the mission's home, sending its GCS link to `gcs_host`:`port` (None: no
+    GCS link). `sysids` (consecutive) picks the part of the fleet this process
+    holds, for a fleet split over several SITL processes."""
     h = mission.home
-    fleet = [x for a in sorted(mission.aircraft, key=lambda a: a.sysid)
-             for x in ("--vehicle", a.type.value)]
+    aircraft = sorted((a for a in mission.aircraft if sysids is None or a.sysid in sysids),
+                      key=lambda a: a.sysid)
+    first = aircraft[0].sysid
+    assert [a.sysid for a in aircraft] == list(range(first, first + len(aircraft))), "sysids must be consecutive"
+    fleet = [x for a in aircraft for x in ("--vehicle", a.type.value)]
+    gcs = f"udp:{gcs_host}:{port}" if port is not None else "none"
     return processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", *fleet,
-                           "--speedup", str(speedup), "--gcs", f"udp:127.0.0.1:{port}",
-                           "--api-port-base", "0", *extra)
+                           "--sysid-base", str(first), "--speedup", str(speedup), "--gcs", gcs,
+                           "--api-port-base", "0", *extra, wrap=wrap)
 
 
 def run_planner(processes: Processes, mission_file: str, port: int, speedup: float, out_dir,
-                *extra: str, timeout: float = 240):
-    """`python -m planner run` to completion: (exit status, output, summary)."""
+                *extra: str, timeout: float = 240, host: str = "127.0.0.1", wrap: tuple[str, ...] = ()):
+    """`python -m planner run` to completion, listening on `host`:`port` (more
+    links can come in `extra` as --connect): (exit status, output, summary)."""
     import json
     planner = processes.start("-m", "planner", "run", mission_file, "--connect",
-                              f"udpin:127.0.0.1:{port}", "--speedup", str(speedup),
-                              "--out", str(out_dir), "--max-duration", "1500", *extra)
+                              f"udpin:{host}:{port}", "--speedup", str(speedup),
+                              "--out", str(out_dir), "--max-duration", "1500", *extra, wrap=wrap)
     out, _ = planner.communicate(timeout=timeout)
     name = Path(mission_file).stem
     summary_file = Path(out_dir) / f"{name}-run.json"
