@@ -17,6 +17,22 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+def free_udp_ports(count: int) -> int:
+    """First of `count` consecutive free UDP ports (for BASE+i port schemes)."""
+    while True:
+        base = free_udp_port()
+        socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(count)]
+        try:
+            for i, s in enumerate(socks):
+                s.bind(("127.0.0.1", base + i))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+
+
 class Processes:
     def __init__(self) -> None:
         self.procs: list[subprocess.Popen] = []

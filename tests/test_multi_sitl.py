@@ -27,6 +27,7 @@ from .support import ROOT, free_udp_port, run_planner, start_fleet
 SPEEDUP = 20
 KILL_AT = 170
 ROUTE_TIMEOUT_WALL = 60.0   # generous: the machine is shared
+RESEND_WALL = 1.0
 
 
 def test_paper_scenario_flown_across_two_sitl_processes_with_takeover(processes, tmp_path):
@@ -70,58 +71,83 @@ def test_paper_scenario_flown_across_two_sitl_processes_with_takeover(processes,
     assert any(t > takeover[0] for t in blue_reached)
 
 
-async def _until(condition, timeout: float) -> bool:
+async def _until(condition, timeout: float, resend=None) -> bool:
+    """Wait for `condition`; if given, call `resend` every RESEND_WALL seconds
+    meanwhile, as a GCS repeats an unanswered command (a router may drop what
+    it cannot route yet)."""
     end = time.monotonic() + timeout
+    next_send = time.monotonic() + RESEND_WALL
     while time.monotonic() < end:
         if condition():
             return True
+        if resend is not None and time.monotonic() >= next_send:
+            resend()
+            next_send = time.monotonic() + RESEND_WALL
         await asyncio.sleep(0.01)
     return condition()
 
 
-def test_each_command_reaches_only_the_process_holding_its_sysid(processes):
-    """SITL A (sysids 1-2) sends to the planner's udpin port; SITL B (sysid 3)
-    only listens, and is reached by udpout (it learns the planner from the
-    planner's own heartbeat). Each vehicle gets a different command addressed
-    to *any* system (target 0), sent along its own route: if a route were
-    wrong, or the hub broadcast, another vehicle would acknowledge it too."""
-    mission = load_mission(ROOT / "missions" / "paper.xml")
-    p1, listen = free_udp_port(), free_udp_port()
-    start_fleet(processes, mission, p1, SPEEDUP, sysids=range(1, 3))
-    start_fleet(processes, mission, None, SPEEDUP, "--listen-port-base", str(listen), sysids=range(3, 4))
-    probes = {1: MAV.MAV_CMD_REQUEST_PROTOCOL_VERSION, 2: MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
-              3: MAV.MAV_CMD_GET_HOME_POSITION}
-    barrier = MAV.MAV_CMD_REQUEST_MESSAGE
+PROBES = {1: MAV.MAV_CMD_REQUEST_PROTOCOL_VERSION, 2: MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+          3: MAV.MAV_CMD_GET_HOME_POSITION}   # a different harmless command per vehicle
+BARRIER = MAV.MAV_CMD_REQUEST_MESSAGE
 
+
+def probe_routes(urls: list[str], sysids: list[int], any_target: bool = True):
+    """Connect a planner hub to `urls`, wait for a route to every sysid, then
+    send each vehicle its own probe command along its route, addressed to
+    *any* system (target 0). Returns (transports, routes, the probes answered
+    as (sysid, command)): if a route were wrong, or the hub broadcast, another
+    vehicle would answer a probe that was not its own. Through a router, which
+    by MAVLink's routing rules forwards target 0 everywhere, `any_target=False`
+    addresses each probe to its vehicle instead."""
     async def scenario():
         hub = Hub(MissionClock(SPEEDUP))
         acks: list[tuple[int, int]] = []
         hub.subscribe(lambda m: acks.append((m.get_srcSystem(), m.command))
                       if m.get_type() == "COMMAND_ACK" else None)
         try:
-            udpin = await hub.connect(f"udpin:127.0.0.1:{p1}")
-            udpout = await hub.connect(f"udpout:127.0.0.1:{listen}")
-            assert await _until(lambda: {1, 2, 3} <= set(hub.routes), ROUTE_TIMEOUT_WALL), hub.routes
+            transports = [await hub.connect(url) for url in urls]
+            assert await _until(lambda: set(sysids) <= set(hub.routes), ROUTE_TIMEOUT_WALL), hub.routes
             routes = dict(hub.routes)
-            for sysid, command in probes.items():
-                assert hub.send(sysid, MAV.MAVLink_command_long_message(0, 0, command, 0, 0, 0, 0, 0, 0, 0, 0))
-            assert await _until(lambda: all((s, c) in acks for s, c in probes.items()), ROUTE_TIMEOUT_WALL), acks
+            def probe():
+                for sysid in sysids:
+                    if (sysid, PROBES[sysid]) not in acks:
+                        target = (0, 0) if any_target else (sysid, 1)
+                        hub.send(sysid, MAV.MAVLink_command_long_message(*target, PROBES[sysid], 0, *[0] * 7))
+
+            def barrier():
+                for sysid in sysids:
+                    if (sysid, BARRIER) not in acks:
+                        hub.send(sysid, MAV.MAVLink_command_long_message(sysid, 1, BARRIER, 0, *[0] * 7))
+            probe()
+            assert await _until(lambda: all((s, PROBES[s]) in acks for s in sysids), ROUTE_TIMEOUT_WALL,
+                                probe), acks
             # a second, targeted command down each route: it arrives after anything
             # misrouted in the first round, so by its answer all answers are in
-            for sysid in probes:
-                hub.send(sysid, MAV.MAVLink_command_long_message(sysid, 1, barrier, 0, 0, 0, 0, 0, 0, 0, 0))
-            assert await _until(lambda: all((s, barrier) in acks for s in probes), ROUTE_TIMEOUT_WALL), acks
-            return udpin, udpout, routes, acks
+            barrier()
+            assert await _until(lambda: all((s, BARRIER) in acks for s in sysids), ROUTE_TIMEOUT_WALL,
+                                barrier), acks
+            return transports, routes, {(s, c) for s, c in acks if c != BARRIER}
         finally:
             await hub.close()
+    return asyncio.run(scenario())
 
-    udpin, udpout, routes, acks = asyncio.run(scenario())
+
+def test_each_command_reaches_only_the_process_holding_its_sysid(processes):
+    """SITL A (sysids 1-2) sends to the planner's udpin port; SITL B (sysid 3)
+    only listens, and is reached by udpout (it learns the planner from the
+    planner's own heartbeat)."""
+    mission = load_mission(ROOT / "missions" / "paper.xml")
+    p1, listen = free_udp_port(), free_udp_port()
+    start_fleet(processes, mission, p1, SPEEDUP, sysids=range(1, 3))
+    start_fleet(processes, mission, None, SPEEDUP, "--listen-port-base", str(listen), sysids=range(3, 4))
+    (udpin, udpout), routes, answered = probe_routes(
+        [f"udpin:127.0.0.1:{p1}", f"udpout:127.0.0.1:{listen}"], [1, 2, 3])
     assert isinstance(udpin, UdpTransport) and isinstance(udpout, UdpTransport)
     assert routes[1].transport is udpin and routes[2].transport is udpin
     assert routes[1].address != routes[2].address      # one socket per vehicle in SITL A
     assert routes[3].transport is udpout
-    answered = {(s, c) for s, c in acks if c != barrier}
-    assert answered == set(probes.items())
+    assert answered == {(s, PROBES[s]) for s in (1, 2, 3)}
 
 
 def test_listen_port_out_of_range_or_taken_is_a_clear_error(capsys):

@@ -14,7 +14,7 @@ import pytest
 
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port, need
+from .support import ROOT, free_udp_ports, need
 
 pexpect = need("pexpect")
 need("MAVProxy")
@@ -32,16 +32,7 @@ def free_tcp_port() -> int:
 
 def test_two_planes_flown_through_mavproxy_over_tcp(processes, tmp_path):
     mission = load_mission(ROOT / "missions" / "two-planes.xml")
-    api = free_udp_port()
-    while True:   # two consecutive free UDP ports for the vehicles' API links
-        try:
-            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as a, \
-                    socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as b:
-                a.bind(("127.0.0.1", api))
-                b.bind(("127.0.0.1", api + 1))
-            break
-        except OSError:
-            api = free_udp_port()
+    api = free_udp_ports(2)   # the vehicles' API links
     tcp = free_tcp_port()
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ.get('PATH', '')}")
     mp = pexpect.spawn(sys.executable, [MAVPROXY, f"--master=udpin:127.0.0.1:{api}",
