@@ -139,6 +139,19 @@ def test_phase_table_and_timeline_printed(paper_run):
     assert "Kill AC" in stdout
 
 
+def test_the_report_says_how_the_tcas_loop_kept_its_period(paper_run):
+    """One cycle per 0.5 s of mission time from the first connection to the
+    end (the figures scripts/bench reads)."""
+    _, _, _, summary, _ = paper_run
+    cycles = summary["tcas_cycles"]
+    end = summary["timeline"][-1]["time"]
+    start = next(e["time"] for e in summary["timeline"] if e["kind"] == "connect")
+    assert cycles["period"] == 0.5
+    assert abs(cycles["count"] - (end - start) / 0.5) < 0.1 * (end - start) / 0.5 + 5, cycles
+    assert 0 <= cycles["median_late"] <= cycles["p99_late"] <= cycles["max_late"]
+    assert summary["link"]["received"] > 0 and summary["link"]["sent"] > 0
+
+
 def _missions_and_progress(path):
     """From the log alone: each vehicle's accepted missions (in order) and the
     items it reported reached while flying each one."""

@@ -83,6 +83,7 @@ class MissionController:
         self.phases = PhaseClock()
         self.tcas = Tcas(mission.tcas)
         self.advisories: list[AdvisoryRecord] = []
+        self.tcas_lateness: list[float] = []   # mission s each TCAS cycle started after its time
         self.tracks: dict[str, list[tuple[float, float, float, float]]] = {
             a.name: [] for a in mission.aircraft}
         self._pending_events = sorted(self.options.events, key=lambda e: e.time)
@@ -769,6 +770,7 @@ class MissionController:
         while True:
             next_t += period
             await self.clock.sleep_until(next_t)
+            self.tcas_lateness.append(self.now() - next_t)
             if self.now() - next_t > period:   # fell behind: do not run a burst
                 next_t = self.now()
             self._tcas_cycle(self.now())

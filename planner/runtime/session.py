@@ -149,10 +149,27 @@ def write_report(c: MissionController, cfg: SessionConfig) -> dict[str, Path]:
         "advisories": [{"time": r.time, "aircraft": r.name, "sense": r.sense, "target": r.target,
                         "intruder": r.intruder} for r in c.advisories],
         "phases": c.phases.summary(),
+        # for tools that line the tlog (stamped unix_start + mission time) up with the timeline
+        "unix_start": c.clock.unix() - c.clock.now(),
+        "speedup": c.clock.speedup,
+        "link": {"received": c.hub.received, "sent": c.hub.sent, "bad_packets": c.hub.bad_packets},
+        "tcas_cycles": _lateness(c.tcas_lateness, c.mission.tcas.period),
     }
     paths["summary"] = out / f"{cfg.mission.name}-run.json"
     paths["summary"].write_text(json.dumps(summary, indent=2))
     return paths
+
+
+def _lateness(late: list[float], period: float) -> dict[str, float]:
+    """How well the TCAS loop kept its period (mission seconds)."""
+    if not late:
+        return {"count": 0}
+    ordered = sorted(late)
+    return {"count": len(late), "period": period,
+            "median_late": ordered[len(ordered) // 2],
+            "p99_late": ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))],
+            "max_late": ordered[-1],
+            "missed": sum(1 for x in late if x > period / 2)}
 
 
 def final_report(c: MissionController, paths: dict[str, Path]) -> str:

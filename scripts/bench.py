@@ -1,0 +1,479 @@
+"""The planner's benchmark (issue #7): the paper's four phases, mission
+transfer against MAVSDK and the loopback round-trip limit, replanning
+latency, and cost against fleet size. Real processes over UDP on loopback.
+
+Prints one table (and the machine), writes it as JSON (default
+out/bench.json) and a growth plot (out/bench-growth.png).
+
+  * phases: `python -m planner run missions/paper.xml --event 170:kill:red`
+    against `python -m sitl`, RUNS times; medians of the planner's own phase
+    timers (compute, and wall including the MAVLink exchanges).
+  * replanning: from the same runs' .tlog (stamped unix_start + mission time,
+    so wall = mission time / speedup): red's first message saying it fails
+    -> the planner declares it DEAD -> first message to the replacement ->
+    its MISSION_ACK ACCEPTED.
+  * transfer: one SITL vehicle; the planner's MissionUpload/MissionDownload
+    and MAVSDK's MissionRaw upload/download of 10, 100 and 1000 items, in the
+    same run; the round trip (PARAM_REQUEST_READ -> PARAM_VALUE) measured
+    beside them gives the floor, items x RTT.
+  * scale: N aircraft (half fixed wings, half multirotors) with 3N tasks at
+    1x for a fixed window: planner CPU per second, SITL CPU per vehicle,
+    messages per second, each process's memory, TCAS cycles late, and the
+    GLOBAL_POSITION_INT period each vehicle kept at the planner.
+"""
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import os
+import random
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))
+
+from bench_sitl import cpu_seconds, machine, rss_kb  # noqa: E402
+
+PHASE_AIM_COMPUTE_MS, PHASE_AIM_WALL_MS, REPLAN_AIM_MS = 1.0, 50.0, 50.0
+GPI_PERIOD = 0.25          # the SITL's GLOBAL_POSITION_INT period (4 Hz)
+
+
+def free_udp_port() -> int:
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, *args], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def stop(*procs: subprocess.Popen) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def sitl_for(mission, port: int, speedup: float, *extra: str) -> subprocess.Popen:
+    h = mission.home
+    fleet = [x for a in sorted(mission.aircraft, key=lambda a: a.sysid) for x in ("--vehicle", a.type.value)]
+    return start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", *fleet, "--speedup", str(speedup),
+                 "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0", *extra)
+
+
+# ---------------------------------------------------------------------- phases + replanning
+def tlog_messages(path: Path):
+    from pymavlink import mavutil
+    log = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
+    while True:
+        m = log.recv_msg()
+        if m is None:
+            return
+        yield m
+
+
+def replan_latency(run_dir: Path, summary: dict, dead: str, sysids: dict[str, int]) -> dict:
+    """Wall ms from the dying vehicle's first failing report to the planner's
+    DEAD, the replacement's first command and its mission accepted."""
+    from planner.link.wire import MAV
+    t0, speedup = summary["unix_start"], summary["speedup"]
+    died = next(e["time"] for e in summary["timeline"]
+                if e["kind"] == "status" and e["subject"] == dead and "-> DEAD" in e["text"])
+    taker = next(e["subject"] for e in summary["timeline"] if e["kind"] == "takeover" and e["time"] >= died)
+    victim, backup = sysids[dead], sysids[taker]
+    failing = first_cmd = accepted = None
+    for m in tlog_messages(run_dir / f"{summary['mission']}.tlog"):
+        t = m._timestamp - t0
+        kind = m.get_type()
+        src = m.get_srcSystem()
+        if failing is None and src == victim and t > died - 5:
+            if (kind == "BATTERY_STATUS" and m.charge_state >= MAV.MAV_BATTERY_CHARGE_STATE_CRITICAL) or (
+                    kind == "SYS_STATUS" and m.battery_remaining == 0) or (
+                    kind == "HEARTBEAT" and m.system_status >= MAV.MAV_STATE_CRITICAL):
+                failing = t
+        if failing is not None and first_cmd is None and src == 255 and t >= died \
+                and getattr(m, "target_system", None) == backup:
+            first_cmd = t
+        if first_cmd is not None and src == backup and kind == "MISSION_ACK" and m.type == 0:
+            accepted = t
+            break
+    ms = lambda a, b: (b - a) / speedup * 1e3 if a is not None and b is not None else float("nan")  # noqa: E731
+    return {"failing_to_dead_ms": ms(failing, died), "dead_to_first_command_ms": ms(died, first_cmd),
+            "dead_to_accepted_ms": ms(died, accepted), "replacement": taker}
+
+
+def bench_phases(runs: int, speedup: float) -> dict:
+    from planner.mission.xmlio import load_mission
+    mission = load_mission(ROOT / "missions" / "paper.xml")
+    sysids = {a.name: a.sysid for a in mission.aircraft}
+    per_phase: dict[str, dict[str, list[float]]] = {}
+    replans = []
+    for i in range(runs):
+        port = free_udp_port()
+        sitl = sitl_for(mission, port, speedup)
+        with tempfile.TemporaryDirectory() as out:
+            planner = start("-m", "planner", "run", "missions/paper.xml", "--connect",
+                            f"udpin:127.0.0.1:{port}", "--speedup", str(speedup), "--out", out,
+                            "--event", "170:kill:red", "--max-duration", "1500")
+            try:
+                planner.communicate(timeout=600)
+            finally:
+                stop(planner, sitl)
+            summary = json.loads((Path(out) / "paper-run.json").read_text())
+            for name, s in summary["phases"].items():
+                d = per_phase.setdefault(name, {"compute_ms": [], "wall_ms": [], "paper_ms": s["paper_ms"]})
+                if s["count"]:
+                    d["compute_ms"].append(s["compute_ms"])
+                    d["wall_ms"].append(s["wall_ms"])
+            replans.append(replan_latency(Path(out), summary, "red", sysids))
+        print(f"  phases: run {i + 1}/{runs} done", file=sys.stderr, flush=True)
+    phases = {name: {"compute_ms": statistics.median(d["compute_ms"]), "wall_ms": statistics.median(d["wall_ms"]),
+                     "paper_ms": d["paper_ms"], "runs": len(d["compute_ms"])}
+              for name, d in per_phase.items() if d["compute_ms"]}
+    keys = ("failing_to_dead_ms", "dead_to_first_command_ms", "dead_to_accepted_ms")
+    replan = {k: statistics.median(r[k] for r in replans) for k in keys}
+    replan["runs"] = len(replans)
+    return {"phases": phases, "replanning": replan, "speedup": speedup}
+
+
+# ---------------------------------------------------------------------- mission transfer
+def waypoints(n: int, home_e7: tuple[int, int]) -> list:
+    from planner.link.wire import MAV, MissionItem
+    lat, lon = home_e7
+    home = MissionItem(MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_FRAME_GLOBAL, x=lat, y=lon, z=150.0)
+    return [home] + [MissionItem(MAV.MAV_CMD_NAV_WAYPOINT, x=lat + 100 * (i % 50), y=lon + 100 * (i // 50),
+                                 z=50.0 + i % 7) for i in range(n - 1)]
+
+
+async def _transfer(gcs_port: int, api_port: int, sizes: list[int], repeats: int) -> dict:
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.mission_raw import MissionItem as SdkItem
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+
+    from planner.clock import MissionClock
+    from planner.link.hub import Hub
+    from planner.link.mission_client import MissionDownload, MissionUpload
+    from planner.link.wire import MAV
+
+    hub = Hub(MissionClock(1.0))
+    heard = asyncio.get_running_loop().create_future()
+    pending: list[asyncio.Future] = []
+
+    def on_message(msg) -> None:
+        if msg.get_type() == "HEARTBEAT" and not heard.done():
+            heard.set_result(True)
+        if msg.get_type() == "PARAM_VALUE" and pending and not pending[0].done():
+            pending[0].set_result(time.perf_counter())
+
+    hub.subscribe(on_message)
+    await hub.connect(f"udpin:127.0.0.1:{gcs_port}")
+    await asyncio.wait_for(heard, 30)
+    # loopback round trip through the vehicle's receive path
+    rtts = []
+    for _ in range(200):
+        fut = asyncio.get_running_loop().create_future()
+        pending[:] = [fut]
+        t0 = time.perf_counter()
+        hub.send(1, MAV.MAVLink_param_request_read_message(1, 1, b"BATT_CAPACITY", -1))
+        try:
+            rtts.append(await asyncio.wait_for(fut, 1.0) - t0)
+        except asyncio.TimeoutError:
+            pass
+    rtt = statistics.median(rtts)
+
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await sdk.add_any_connection(f"udpin://127.0.0.1:{api_port}")
+    drone = await sdk.first_autopilot(timeout_s=20.0)
+    raw = MissionRawAsync(drone)
+    rows = {}
+    for n in sizes:
+        items = waypoints(n, (435645000, 14790000))
+        ours_up, ours_down, sdk_up, sdk_down = [], [], [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            up = await hub.run(MissionUpload(1, 1, items))
+            ours_up.append(time.perf_counter() - t0)
+            assert up.ok, up
+            t0 = time.perf_counter()
+            down = await hub.run(MissionDownload(1, 1))
+            ours_down.append(time.perf_counter() - t0)
+            assert down.ok and list(down.items) == items, down
+            sdk_items = [SdkItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0),
+                                 autocontinue=1, param1=0.0, param2=0.0, param3=0.0, param4=0.0,
+                                 x=it.x, y=it.y, z=it.z, mission_type=0) for i, it in enumerate(items)]
+            t0 = time.perf_counter()
+            await raw.upload_mission(sdk_items)
+            sdk_up.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            got = await raw.download_mission()
+            sdk_down.append(time.perf_counter() - t0)
+            assert len(got) == n, (len(got), n)
+        med = statistics.median
+        rows[n] = {"ours_upload_ms": med(ours_up) * 1e3, "ours_download_ms": med(ours_down) * 1e3,
+                   "mavsdk_upload_ms": med(sdk_up) * 1e3, "mavsdk_download_ms": med(sdk_down) * 1e3,
+                   "floor_ms": n * rtt * 1e3}
+        print(f"  transfer: {n} items done", file=sys.stderr, flush=True)
+    await hub.close()
+    return {"rtt_ms": rtt * 1e3, "rtt_samples": len(rtts), "sizes": rows}
+
+
+def bench_transfer(sizes: list[int], repeats: int) -> dict:
+    gcs, api = free_udp_port(), free_udp_port()
+    sitl = start("-m", "sitl", "--vehicle", "fixedwing", "--home", "43.5645,1.4790,150",
+                 "--gcs", f"udp:127.0.0.1:{gcs}", "--api-port-base", str(api))
+    try:
+        return asyncio.run(_transfer(gcs, api, sizes, repeats))
+    finally:
+        stop(sitl)
+
+
+# ---------------------------------------------------------------------- scale
+def fleet_mission(n: int, seed: int) -> str:
+    """N aircraft (half fixed wings, half multirotors) on a grid of standby
+    points 250 m apart at staggered altitudes, 3N tasks spread over the area:
+    small surveys for the fixed wings, hover inspections for the multirotors."""
+    rng = random.Random(seed)
+    cols = math.ceil(math.sqrt(n))
+    side = 250.0 * cols
+    wps, fleet, tasks = ['<waypoint name="HOME" x="0" y="0" alt="0"/>',
+                         '<waypoint name="AF" x="-400" y="0" alt="40"/>',
+                         '<waypoint name="TD" x="-100" y="0" alt="0"/>'], [], []
+    for i in range(n):
+        kind = "fixedwing" if i % 2 == 0 else "multirotor"
+        x, y = -side / 2 + 250.0 * (i % cols), 300.0 + 250.0 * (i // cols)
+        alt = (60 if kind == "fixedwing" else 30) + 10 * (i % 4)
+        wps.append(f'<waypoint name="SB{i}" x="{x:.0f}" y="{y:.0f}" alt="{alt}"/>')
+        speed = 15 if kind == "fixedwing" else 8
+        fleet.append(f'<aircraft name="a{i}" sysid="{i + 1}" type="{kind}" standby="SB{i}" cruise_speed="{speed}"/>')
+    for j in range(3 * n):
+        x, y = rng.uniform(-side / 2, side / 2), rng.uniform(300.0, 300.0 + side)
+        if j % 2 == 0:
+            wps.append(f'<waypoint name="C{j}a" x="{x:.0f}" y="{y:.0f}" alt="70"/>')
+            wps.append(f'<waypoint name="C{j}b" x="{x + 200:.0f}" y="{y + 120:.0f}" alt="70"/>')
+            tasks.append(f'<survey name="z{j}" corner1="C{j}a" corner2="C{j}b" spacing="60" '
+                         f'priority="{1 + j % 3}" aircraft_type="fixedwing"/>')
+        else:
+            wps.append(f'<waypoint name="P{j}" x="{x:.0f}" y="{y:.0f}" alt="25"/>')
+            tasks.append(f'<inspect name="i{j}" point="P{j}" duration="10" priority="{1 + j % 3}"/>')
+    nl = "\n    "
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<mission name="scale{n}">
+  <home lat="43.46223" lon="1.27289" alt="185"/>
+  <settings cruise_altitude="70" loiter_radius="60" launch_interval="0.5" heartbeat_timeout="5"/>
+  <waypoints>
+    {nl.join(wps)}
+  </waypoints>
+  <fleet>
+    {nl.join(fleet)}
+  </fleet>
+  <landing approach="AF" touchdown="TD"/>
+  <tasks>
+    {nl.join(tasks)}
+  </tasks>
+</mission>
+"""
+
+
+def gpi_periods(tlog: Path, t0: float) -> dict:
+    """Per vehicle, the 99th percentile of GLOBAL_POSITION_INT inter-arrival
+    at the planner (mission s); the fleet's median and worst of those."""
+    import numpy as np
+    arrivals: dict[int, list[float]] = {}
+    data = tlog.read_bytes()
+    i = 0
+    # A tlog is (8-byte big-endian microseconds, one frame)*; scanning the
+    # frames directly is much faster than mavutil for 10^5 messages.
+    while i + 8 < len(data):
+        stamp = int.from_bytes(data[i:i + 8], "big") / 1e6
+        i += 8
+        if data[i] == 0xFD:
+            length = data[i + 1] + 12 + (13 if data[i + 2] & 1 else 0)
+        elif data[i] == 0xFE:
+            length = data[i + 1] + 8
+        else:
+            break
+        frame = data[i:i + length]
+        i += length
+        msgid = frame[7] | frame[8] << 8 | frame[9] << 16 if frame[0] == 0xFD else frame[5]
+        if msgid == 33:
+            sysid = frame[5] if frame[0] == 0xFD else frame[3]
+            arrivals.setdefault(sysid, []).append(stamp - t0)
+    p99 = [float(np.percentile(np.diff(ts), 99)) for ts in arrivals.values() if len(ts) > 10]
+    return {"vehicles": len(p99), "p99_median_s": statistics.median(p99) if p99 else float("nan"),
+            "p99_worst_s": max(p99) if p99 else float("nan")}
+
+
+def bench_scale_point(n: int, window: float, seed: int) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"scale{n}.xml"
+        path.write_text(fleet_mission(n, seed))
+        from planner.mission.xmlio import load_mission
+        mission = load_mission(path)
+        port = free_udp_port()
+        sitl = sitl_for(mission, port, 1.0)
+        planner = start("-m", "planner", "run", str(path), "--connect", f"udpin:127.0.0.1:{port}",
+                        "--speedup", "1", "--out", tmp, "--max-duration", str(window))
+        c0 = {p.pid: cpu_seconds(p.pid) for p in (sitl, planner)}
+        t0 = time.monotonic()
+        rss = {sitl.pid: 0, planner.pid: 0}
+        c1 = dict(c0)
+        while planner.poll() is None and time.monotonic() - t0 < window + 60:
+            for p in (sitl, planner):
+                try:
+                    rss[p.pid] = max(rss[p.pid], rss_kb(p.pid))
+                except OSError:
+                    pass
+            c1 = {p.pid: cpu_seconds(p.pid) for p in (sitl, planner) if p.poll() is None}
+            time.sleep(0.5)
+        wall = time.monotonic() - t0
+        c_sitl = cpu_seconds(sitl.pid) - c0[sitl.pid]
+        c_planner = c1.get(planner.pid, c0[planner.pid]) - c0[planner.pid]
+        out, _ = planner.communicate(timeout=120)
+        stop(sitl)
+        summary = json.loads((Path(tmp) / f"scale{n}-run.json").read_text())
+        started = sum(1 for e in summary["timeline"] if e["kind"] in ("allocate", "start"))
+        periods = gpi_periods(Path(tmp) / f"scale{n}.tlog", summary["unix_start"])
+        tcas = summary["tcas_cycles"]
+        return {"aircraft": n, "tasks": 3 * n, "window_s": wall,
+                "planner_cpu_per_s": c_planner / wall, "sitl_cpu_per_vehicle": c_sitl / wall / n,
+                "messages_per_s": summary["link"]["received"] / wall,
+                "planner_rss_mb": rss[planner.pid] / 1024, "sitl_rss_mb": rss[sitl.pid] / 1024,
+                "tcas_cycles": tcas.get("count", 0), "tcas_missed": tcas.get("missed", 0),
+                "tcas_p99_late_ms": tcas.get("p99_late", float("nan")) * 1e3,
+                "gpi_p99_median_s": periods["p99_median_s"], "gpi_p99_worst_s": periods["p99_worst_s"],
+                "task_events": started,
+                "tcas_held": tcas.get("count", 0) > 0 and tcas.get("missed", 0) == 0,
+                "telemetry_held": periods["p99_worst_s"] < 2 * GPI_PERIOD}
+
+
+def fit_exponent(ns: list[int], ys: list[float]) -> float:
+    """b of y ~ a N^b (least squares in log-log): 1 linear, 2 quadratic."""
+    import numpy as np
+    pts = [(math.log(n), math.log(y)) for n, y in zip(ns, ys) if y > 0]
+    if len(pts) < 2:
+        return float("nan")
+    x, y = np.array(pts).T
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def growth_plot(points: list[dict], path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ns = [p["aircraft"] for p in points]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for ax, key, label in zip(axes, ("planner_cpu_per_s", "messages_per_s", "planner_rss_mb"),
+                              ("planner CPU (s per s)", "messages received per s", "planner RSS (MB)")):
+        ys = [p[key] for p in points]
+        ax.loglog(ns, ys, "o-", label=f"measured (~N^{fit_exponent(ns, ys):.2f})")
+        ax.loglog(ns, [ys[0] * n / ns[0] for n in ns], "--", color="grey", label="linear")
+        ax.set_xlabel("aircraft (3x as many tasks), 1x")
+        ax.set_title(label)
+        ax.legend()
+        ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------------- report
+def table(result: dict) -> str:
+    lines = ["== phases of the paper's scenario (median of runs; speedup "
+             f"{result['phases']['speedup']:g}) ==",
+             f"{'phase':<16}{'compute ms':>11}{'wall ms':>10}{'paper ms':>10}   aim: compute < "
+             f"{PHASE_AIM_COMPUTE_MS:g} ms, wall < {PHASE_AIM_WALL_MS:g} ms"]
+    for name, s in result["phases"]["phases"].items():
+        ok = s["compute_ms"] < PHASE_AIM_COMPUTE_MS and s["wall_ms"] < PHASE_AIM_WALL_MS
+        lines.append(f"{name:<16}{s['compute_ms']:>11.3f}{s['wall_ms']:>10.2f}{s['paper_ms']:>10}   "
+                     f"{'met' if ok else 'MISSED'}")
+    r = result["phases"]["replanning"]
+    lines += ["", f"== replanning latency (wall, median of {r['runs']} runs; aim < {REPLAN_AIM_MS:g} ms "
+                  "after detection) ==",
+              f"first failing report -> DEAD      {r['failing_to_dead_ms']:8.1f} ms"
+              " (includes the control loop's 0.2 s mission-time period)",
+              f"DEAD -> replacement's 1st command {r['dead_to_first_command_ms']:8.1f} ms",
+              f"DEAD -> its mission accepted      {r['dead_to_accepted_ms']:8.1f} ms"]
+    t = result["transfer"]
+    lines += ["", f"== mission transfer over loopback (median; RTT {t['rtt_ms']:.3f} ms) ==",
+              f"{'items':>6}{'ours up':>10}{'MAVSDK up':>11}{'ratio':>7}{'ours down':>11}{'MAVSDK down':>13}"
+              f"{'ratio':>7}{'items x RTT':>13}{'ours up / floor':>17}"]
+    for n, s in t["sizes"].items():
+        lines.append(f"{n:>6}{s['ours_upload_ms']:>9.1f} {s['mavsdk_upload_ms']:>10.1f} "
+                     f"{s['ours_upload_ms'] / s['mavsdk_upload_ms']:>6.2f}{s['ours_download_ms']:>10.1f} "
+                     f"{s['mavsdk_download_ms']:>12.1f} {s['ours_download_ms'] / s['mavsdk_download_ms']:>6.2f}"
+                     f"{s['floor_ms']:>12.1f} {s['ours_upload_ms'] / s['floor_ms']:>16.2f}")
+    lines += ["", "== scale at 1x (N aircraft, 3N tasks, fixed window) ==",
+              f"{'N':>4}{'planner CPU':>12}{'SITL CPU/veh':>13}{'msg/s':>8}{'planner MB':>11}{'SITL MB':>9}"
+              f"{'TCAS cycles':>12}{'missed':>7}{'GPI p99 worst s':>16}{'periods held':>13}"]
+    for p in result["scale"]["points"]:
+        held = "yes" if p["tcas_held"] and p["telemetry_held"] else "NO"
+        lines.append(f"{p['aircraft']:>4}{p['planner_cpu_per_s']:>12.3f}{p['sitl_cpu_per_vehicle']:>13.4f}"
+                     f"{p['messages_per_s']:>8.0f}{p['planner_rss_mb']:>11.1f}{p['sitl_rss_mb']:>9.1f}"
+                     f"{p['tcas_cycles']:>12}{p['tcas_missed']:>7}{p['gpi_p99_worst_s']:>16.3f}{held:>13}")
+    g = result["scale"]["growth"]
+    lines.append("growth with N (exponent b of ~N^b): " + ", ".join(f"{k} {v:.2f}" for k, v in g.items()))
+    m = result["machine"]
+    lines += ["", f"machine: {m['cpu']}, {m['cores_usable']} usable cores, Python {m['python']}, "
+                  f"numpy {m['numpy']}, pymavlink {m['pymavlink']}, load at start {m['loadavg_at_start']}"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="scripts/bench", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=int, default=3, help="paper-scenario runs for the phase medians")
+    ap.add_argument("--speedup", type=float, default=20.0, help="speedup of the paper-scenario runs")
+    ap.add_argument("--sizes", default="10,100,1000", help="mission items for the transfer figures")
+    ap.add_argument("--repeats", type=int, default=3, help="transfers per size")
+    ap.add_argument("--fleets", default="10,30,100", help="fleet sizes for the scale figures")
+    ap.add_argument("--window", type=float, default=0, help="seconds per scale point (0: 50 + 0.7 N)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--json", default=str(ROOT / "out" / "bench.json"))
+    ns = ap.parse_args(argv)
+    try:
+        sizes = [int(x) for x in ns.sizes.split(",")]
+        fleets = [int(x) for x in ns.fleets.split(",")]
+    except ValueError:
+        ap.error("--sizes and --fleets take comma-separated integers")
+    if ns.runs < 1 or ns.repeats < 1 or any(s < 2 for s in sizes) or any(not 1 <= f <= 254 for f in fleets):
+        ap.error("--runs/--repeats >= 1, sizes >= 2 items, fleets within 1..254")
+    result: dict = {"machine": machine()}
+    t0 = time.monotonic()
+    result["phases"] = bench_phases(ns.runs, ns.speedup)
+    result["transfer"] = bench_transfer(sizes, ns.repeats)
+    points = []
+    for n in fleets:
+        window = ns.window or 50 + 0.7 * n
+        points.append(bench_scale_point(n, window, ns.seed))
+        print(f"  scale: {n} aircraft done", file=sys.stderr, flush=True)
+    keys = ("planner_cpu_per_s", "messages_per_s", "planner_rss_mb", "sitl_cpu_per_vehicle")
+    result["scale"] = {"points": points,
+                       "growth": {k: fit_exponent([p["aircraft"] for p in points], [p[k] for p in points])
+                                  for k in keys}}
+    result["elapsed_s"] = time.monotonic() - t0
+    out = Path(ns.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2))
+    plot = out.with_name(out.stem + "-growth.png")
+    growth_plot(points, plot)
+    print(table(result))
+    print(f"\nwritten: {out}, {plot} ({result['elapsed_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
