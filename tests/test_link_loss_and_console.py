@@ -21,28 +21,8 @@ def test_silent_aircraft_is_declared_dead_and_backup_resumes_its_task(processes,
     processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
                     "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}",
                     "--api-port-base", "0", "--fault", "105:1:link:40")
-    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--interactive",
-                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
-                              "--out", str(tmp_path), "--max-duration", "900",
-                              stdin=__import__("subprocess").PIPE)
-    lines: list[str] = []
-    asked = threading.Event()
-
-    def reader() -> None:
-        for line in planner.stdout:
-            lines.append(line)
-            if "allocate" in line and not asked.is_set():
-                asked.set()
-                planner.stdin.write("status\n")
-                planner.stdin.write("kill nobody\n")
-                planner.stdin.flush()
-
-    t = threading.Thread(target=reader, daemon=True)
-    t.start()
-    planner.wait(timeout=240)
-    t.join(timeout=5)
-    out = "".join(lines)
-    assert planner.returncode == 0, out[-3000:]
+    rc, out = _console_run(processes, port, tmp_path, "allocate", "status\nkill nobody\n")
+    assert rc == 0, out[-3000:]
     summary = json.loads((tmp_path / "two-planes-run.json").read_text())
     assert "no heartbeat" in summary["aircraft"]["near"]["death_reason"]
     task = summary["tasks"]["zone"]
@@ -152,36 +132,44 @@ def test_aircraft_whose_own_failsafe_takes_it_home_leaves_its_task(processes, tm
 
 
 def test_operator_adds_a_task_at_run_time_and_the_idle_aircraft_flies_it(processes, tmp_path):
-    import subprocess
     mission = load_mission(ROOT / "missions" / "two-planes.xml")
     port = free_udp_port()
     start_fleet(processes, mission, port, SPEEDUP)
+    rc, out = _console_run(processes, port, tmp_path, "allocate",
+                           "add survey bad corner1=Z1 corner2=NOWHERE spacing=80 priority=1\n"
+                           "add waypoint Z3 x=300 y=560 alt=80\n"
+                           "add survey east corner1=Z2 corner2=Z3 spacing=120 priority=2 "
+                           "aircraft_type=fixedwing\n")
+    assert rc == 0, out[-3000:]
+    assert "add survey bad refused" in out and "NOWHERE" in out
+    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
+    assert set(summary["tasks"]) == {"zone", "east"}
+    assert summary["tasks"]["zone"] == {**summary["tasks"]["zone"], "status": "DONE", "flown_by": ["near"]}
+    assert summary["tasks"]["east"]["status"] == "DONE" and summary["tasks"]["east"]["flown_by"] == ["far"]
+
+
+def _console_run(processes, port: int, tmp_path, typed_after: str, typed: str) -> tuple[int, str]:
+    """`planner run --interactive` on two-planes.xml; `typed` is written to
+    its console once a line containing `typed_after` is printed. Returns
+    (exit status, everything it printed)."""
+    import subprocess
     planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--interactive",
                               "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
                               "--out", str(tmp_path), "--max-duration", "900",
                               stdin=subprocess.PIPE)
     lines: list[str] = []
-    typed = threading.Event()
+    done = threading.Event()
 
     def reader() -> None:
         for line in planner.stdout:
             lines.append(line)
-            if "allocate" in line and not typed.is_set():
-                typed.set()
-                planner.stdin.write("add survey bad corner1=Z1 corner2=NOWHERE spacing=80 priority=1\n"
-                                    "add waypoint Z3 x=300 y=560 alt=80\n"
-                                    "add survey east corner1=Z2 corner2=Z3 spacing=120 priority=2 "
-                                    "aircraft_type=fixedwing\n")
+            if typed_after in line and not done.is_set():
+                done.set()
+                planner.stdin.write(typed)
                 planner.stdin.flush()
 
     t = threading.Thread(target=reader, daemon=True)
     t.start()
     planner.wait(timeout=240)
     t.join(timeout=5)
-    out = "".join(lines)
-    assert planner.returncode == 0, out[-3000:]
-    assert "add survey bad refused" in out and "NOWHERE" in out
-    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
-    assert set(summary["tasks"]) == {"zone", "east"}
-    assert summary["tasks"]["zone"] == {**summary["tasks"]["zone"], "status": "DONE", "flown_by": ["near"]}
-    assert summary["tasks"]["east"]["status"] == "DONE" and summary["tasks"]["east"]["flown_by"] == ["far"]
+    return planner.returncode, "".join(lines)
