@@ -160,86 +160,120 @@ def waypoints(n: int, home_e7: tuple[int, int]) -> list:
                                  z=50.0 + i % 7) for i in range(n - 1)]
 
 
-async def _transfer(gcs_port: int, api_port: int, sizes: list[int], repeats: int) -> dict:
-    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
-    from mavsdk.asyncio.plugins.mission_raw import MissionItem as SdkItem
-    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+async def _heard(hub) -> None:
+    heard = asyncio.get_running_loop().create_future()
+    hub.subscribe(lambda m: m.get_type() == "HEARTBEAT" and not heard.done() and heard.set_result(True))
+    await asyncio.wait_for(heard, 30)
 
+
+async def _ours(port: int, sizes: list[int], repeats: int) -> dict:
+    """The planner's own clients: loopback round trip, then transfers."""
     from planner.clock import MissionClock
     from planner.link.hub import Hub
     from planner.link.mission_client import MissionDownload, MissionUpload
     from planner.link.wire import MAV
 
     hub = Hub(MissionClock(1.0))
-    heard = asyncio.get_running_loop().create_future()
-    pending: list[asyncio.Future] = []
-
-    def on_message(msg) -> None:
-        if msg.get_type() == "HEARTBEAT" and not heard.done():
-            heard.set_result(True)
-        if msg.get_type() == "PARAM_VALUE" and pending and not pending[0].done():
-            pending[0].set_result(time.perf_counter())
-
-    hub.subscribe(on_message)
-    await hub.connect(f"udpin:127.0.0.1:{gcs_port}")
-    await asyncio.wait_for(heard, 30)
-    # loopback round trip through the vehicle's receive path
+    await hub.connect(f"udpin:127.0.0.1:{port}")
+    await _heard(hub)
+    answered: list[asyncio.Future] = []
+    hub.subscribe(lambda m: m.get_type() == "PARAM_VALUE" and answered and not answered[0].done()
+                  and answered[0].set_result(time.perf_counter()))
     rtts = []
     for _ in range(200):
-        fut = asyncio.get_running_loop().create_future()
-        pending[:] = [fut]
+        answered[:] = [asyncio.get_running_loop().create_future()]
         t0 = time.perf_counter()
         hub.send(1, MAV.MAVLink_param_request_read_message(1, 1, b"BATT_CAPACITY", -1))
         try:
-            rtts.append(await asyncio.wait_for(fut, 1.0) - t0)
+            rtts.append(await asyncio.wait_for(answered[0], 1.0) - t0)
         except asyncio.TimeoutError:
             pass
-    rtt = statistics.median(rtts)
-
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpin://127.0.0.1:{api_port}")
-    drone = await sdk.first_autopilot(timeout_s=20.0)
-    raw = MissionRawAsync(drone)
     rows = {}
     for n in sizes:
         items = waypoints(n, (435645000, 14790000))
-        ours_up, ours_down, sdk_up, sdk_down = [], [], [], []
+        up, down = [], []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            up = await hub.run(MissionUpload(1, 1, items))
-            ours_up.append(time.perf_counter() - t0)
-            assert up.ok, up
+            done = await hub.run(MissionUpload(1, 1, items))
+            up.append(time.perf_counter() - t0)
+            assert done.ok, done
             t0 = time.perf_counter()
-            down = await hub.run(MissionDownload(1, 1))
-            ours_down.append(time.perf_counter() - t0)
-            assert down.ok and list(down.items) == items, down
-            sdk_items = [SdkItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0),
-                                 autocontinue=1, param1=0.0, param2=0.0, param3=0.0, param4=0.0,
-                                 x=it.x, y=it.y, z=it.z, mission_type=0) for i, it in enumerate(items)]
+            got = await hub.run(MissionDownload(1, 1))
+            down.append(time.perf_counter() - t0)
+            assert got.ok and list(got.items) == items, got
+        rows[n] = {"upload": up, "download": down}
+    await hub.close()
+    return {"rtt": rtts, "sizes": rows}
+
+
+async def _mavsdk(port: int, sizes: list[int], repeats: int) -> dict:
+    """MAVSDK's MissionRaw against the same vehicle (its API link)."""
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.mission_raw import MissionItem as SdkItem
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+    raw = MissionRawAsync(await sdk.first_autopilot(timeout_s=20.0))
+    rows = {}
+    for n in sizes:
+        items = [SdkItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0), autocontinue=1,
+                         param1=0.0, param2=0.0, param3=0.0, param4=0.0, x=it.x, y=it.y, z=it.z,
+                         mission_type=0) for i, it in enumerate(waypoints(n, (435645000, 14790000)))]
+        up, down = [], []
+        for _ in range(repeats):
             t0 = time.perf_counter()
-            await raw.upload_mission(sdk_items)
-            sdk_up.append(time.perf_counter() - t0)
+            await raw.upload_mission(items)
+            up.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             got = await raw.download_mission()
-            sdk_down.append(time.perf_counter() - t0)
+            down.append(time.perf_counter() - t0)
             assert len(got) == n, (len(got), n)
-        med = statistics.median
-        rows[n] = {"ours_upload_ms": med(ours_up) * 1e3, "ours_download_ms": med(ours_down) * 1e3,
-                   "mavsdk_upload_ms": med(sdk_up) * 1e3, "mavsdk_download_ms": med(sdk_down) * 1e3,
-                   "floor_ms": n * rtt * 1e3}
-        print(f"  transfer: {n} items done", file=sys.stderr, flush=True)
-    await hub.close()
-    return {"rtt_ms": rtt * 1e3, "rtt_samples": len(rtts), "sizes": rows}
+        rows[n] = {"upload": up, "download": down}
+    return {"sizes": rows}
+
+
+def worker(kind: str, port: int, sizes: list[int], repeats: int) -> None:
+    """One client in a process of its own (MAVSDK's threads would otherwise
+    share our interpreter's GIL and slow the planner's client down)."""
+    result = asyncio.run((_ours if kind == "ours" else _mavsdk)(port, sizes, repeats))
+    print("RESULT " + json.dumps(result), flush=True)
+
+
+def run_worker(kind: str, port: int, sizes: list[int], repeats: int) -> dict:
+    proc = start(str(ROOT / "scripts" / "bench.py"), "--worker", kind, "--port", str(port),
+                 "--sizes", ",".join(map(str, sizes)), "--repeats", str(repeats))
+    out, _ = proc.communicate(timeout=600)
+    line = next((x for x in out.splitlines() if x.startswith("RESULT ")), None)
+    if line is None:
+        raise SystemExit(f"bench: the {kind} transfer worker failed:\n{out[-2000:]}")
+    return json.loads(line[7:])
 
 
 def bench_transfer(sizes: list[int], repeats: int) -> dict:
+    """Both clients against one SITL vehicle in the same run, taking turns
+    (ours, MAVSDK, ours, ...), `repeats` transfers each per turn."""
     gcs, api = free_udp_port(), free_udp_port()
     sitl = start("-m", "sitl", "--vehicle", "fixedwing", "--home", "43.5645,1.4790,150",
                  "--gcs", f"udp:127.0.0.1:{gcs}", "--api-port-base", str(api))
+    runs: dict[str, list[dict]] = {"ours": [], "mavsdk": []}
     try:
-        return asyncio.run(_transfer(gcs, api, sizes, repeats))
+        for _ in range(2):
+            runs["ours"].append(run_worker("ours", gcs, sizes, repeats))
+            runs["mavsdk"].append(run_worker("mavsdk", api, sizes, repeats))
     finally:
         stop(sitl)
+    med = statistics.median
+    rtt = med(x for r in runs["ours"] for x in r["rtt"])
+    rows = {}
+    for n in sizes:
+        pool = lambda who, what: [x for r in runs[who] for x in r["sizes"][str(n)][what]]  # noqa: E731
+        rows[n] = {"ours_upload_ms": med(pool("ours", "upload")) * 1e3,
+                   "ours_download_ms": med(pool("ours", "download")) * 1e3,
+                   "mavsdk_upload_ms": med(pool("mavsdk", "upload")) * 1e3,
+                   "mavsdk_download_ms": med(pool("mavsdk", "download")) * 1e3,
+                   "floor_ms": n * rtt * 1e3}
+    return {"rtt_ms": rtt * 1e3, "sizes": rows}
 
 
 # ---------------------------------------------------------------------- scale
@@ -409,7 +443,8 @@ def table(result: dict) -> str:
               f"DEAD -> replacement's 1st command {r['dead_to_first_command_ms']:8.1f} ms",
               f"DEAD -> its mission accepted      {r['dead_to_accepted_ms']:8.1f} ms"]
     t = result["transfer"]
-    lines += ["", f"== mission transfer over loopback (median; RTT {t['rtt_ms']:.3f} ms) ==",
+    lines += ["", f"== mission transfer over loopback (median; each client in its own process; "
+                  f"RTT {t['rtt_ms']:.3f} ms through our client) ==",
               f"{'items':>6}{'ours up':>10}{'MAVSDK up':>11}{'ratio':>7}{'ours down':>11}{'MAVSDK down':>13}"
               f"{'ratio':>7}{'items x RTT':>13}{'ours up / floor':>17}"]
     for n, s in t["sizes"].items():
@@ -443,6 +478,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--window", type=float, default=0, help="seconds per scale point (0: 50 + 0.7 N)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", default=str(ROOT / "out" / "bench.json"))
+    ap.add_argument("--worker", choices=("ours", "mavsdk"), help=argparse.SUPPRESS)
+    ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
     ns = ap.parse_args(argv)
     try:
         sizes = [int(x) for x in ns.sizes.split(",")]
@@ -451,6 +488,9 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--sizes and --fleets take comma-separated integers")
     if ns.runs < 1 or ns.repeats < 1 or any(s < 2 for s in sizes) or any(not 1 <= f <= 254 for f in fleets):
         ap.error("--runs/--repeats >= 1, sizes >= 2 items, fleets within 1..254")
+    if ns.worker:
+        worker(ns.worker, ns.port, sizes, ns.repeats)
+        return 0
     result: dict = {"machine": machine()}
     t0 = time.monotonic()
     result["phases"] = bench_phases(ns.runs, ns.speedup)
