@@ -97,9 +97,9 @@ def probe_routes(urls: list[str], sysids: list[int], any_target: bool = True):
     send each vehicle its own probe command along its route, addressed to
     *any* system (target 0). Returns (transports, routes, the probes answered
     as (sysid, command)): if a route were wrong, or the hub broadcast, another
-    vehicle would answer a probe that was not its own. Through a router, which
-    by MAVLink's routing rules forwards target 0 everywhere, `any_target=False`
-    addresses each probe to its vehicle instead."""
+    vehicle would answer a probe that was not its own. Through MAVProxy, which
+    passes a message for no known system to its first master only,
+    `any_target=False` addresses each probe to its vehicle instead."""
     async def scenario():
         hub = Hub(MissionClock(SPEEDUP))
         acks: list[tuple[int, int]] = []
