@@ -13,6 +13,9 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
+from planner.commands.convert import add_convert_parser
+from planner.commands.export import add_export_parser
+from planner.commands.replay import add_replay_parser
 from planner.errors import MavcoopError, MissionFileError
 from planner.mission.xmlio import load_mission
 
@@ -123,6 +126,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     add_validate_parser,
     add_run_parser,
+    add_convert_parser,
+    add_export_parser,
+    add_replay_parser,
 ]
 
 

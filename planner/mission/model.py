@@ -243,6 +243,18 @@ def can_do(spec: AircraftSpec, task: MissionTask) -> bool:
 
 
 @dataclass(frozen=True)
+class FenceZone:
+    """A geofence zone as QGroundControl plans hold it: a polygon through
+    waypoints, or a circle about one; inclusion (stay inside) or exclusion.
+    Kept so that a converted plan exports back whole; not flown."""
+
+    inclusion: bool
+    vertices: tuple[str, ...] = ()   # polygon
+    center: str = ""                 # circle
+    radius: float = 0.0
+
+
+@dataclass(frozen=True)
 class TcasSettings:
     """Vertical collision avoidance tuning (seconds, metres).
 
@@ -288,6 +300,8 @@ class Mission:
     tcas: TcasSettings
     source: str
     objective: Objective = Objective.MINISUM
+    geofence: tuple["FenceZone", ...] = ()
+    rally: tuple[str, ...] = ()     # rally point waypoint names
 
     @property
     def surveys(self) -> tuple[SurveyTask, ...]:

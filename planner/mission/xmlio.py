@@ -39,6 +39,7 @@ from planner.mission.model import (
     DEFAULT_RESERVE,
     AircraftSpec,
     AircraftType,
+    FenceZone,
     Home,
     InspectTask,
     Mission,
@@ -292,6 +293,8 @@ class _Builder:
         cruise = settings["cruise_altitude"] if settings is not None else None
         tasks = self._tasks([el for el in root.findall("tasks/*") if el.tag in ("survey", "inspect")],
                             waypoints, aircraft, cruise)
+        geofence = self._geofence(root.findall("geofence/*"), waypoints)
+        rally = self._rally(root.find("rally"), waypoints)
         name = root.get("name")
         if (self.problems or self.syntax_problems or home is None or settings is None
                 or tcas is None or name is None or None in aircraft or None in tasks
@@ -313,6 +316,8 @@ class _Builder:
             tcas=tcas,
             source=self.file,
             objective=objective,
+            geofence=geofence,
+            rally=rally,
         )
 
     def _home(self, el: etree._Element | None) -> Home | None:
@@ -451,6 +456,35 @@ class _Builder:
         if approach is not None and approach == touchdown:
             self._add(el, f"<landing>: approach and touchdown are the same waypoint {approach!r}")
         return (approach, touchdown)
+
+    def _geofence(self, elements: list[etree._Element],
+                  waypoints: dict[str, Waypoint]) -> tuple[FenceZone, ...]:
+        zones = []
+        for el in elements:
+            inclusion = el.get("inclusion", "true").strip() in ("true", "1")
+            if el.tag == "polygon":
+                names = tuple((el.get("vertices") or "").split())
+                for n in names:
+                    if n not in waypoints:
+                        self._add(el, f"<geofence> polygon: vertex waypoint {n!r} is not declared")
+                if len(set(names)) < 3:
+                    self._add(el, f"<geofence> polygon: needs 3 or more distinct vertices, got {len(set(names))}")
+                zones.append(FenceZone(inclusion, vertices=names))
+            elif el.tag == "circle":
+                center = self._ref(el, "center", waypoints, "center")
+                radius = self._num(el, "radius")
+                self._check(el, "radius", radius, radius is not None and radius > 0, "> 0")
+                zones.append(FenceZone(inclusion, center=center or "", radius=radius or 0.0))
+        return tuple(zones)
+
+    def _rally(self, el: etree._Element | None, waypoints: dict[str, Waypoint]) -> tuple[str, ...]:
+        if el is None:
+            return ()
+        names = tuple((el.get("points") or "").split())
+        for n in names:
+            if n not in waypoints:
+                self._add(el, f"<rally>: point waypoint {n!r} is not declared")
+        return names
 
     def _tasks(self, elements: list[etree._Element], waypoints: dict[str, Waypoint],
                fleet: list[AircraftSpec | None],

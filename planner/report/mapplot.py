@@ -29,9 +29,13 @@ class MapData:
 _ON_WHITE = {"yellow": "#e6b800", "white": "#999999"}
 
 
-def _color(mission: Mission, name: str) -> str:
+def color_of(mission: Mission, name: str) -> str:
+    """The aircraft's colour, as drawn on white."""
     color = mission.aircraft_named(name).color
     return _ON_WHITE.get(color, color)
+
+
+_color = color_of
 
 
 def draw(data: MapData, path: Path | str) -> Path:

@@ -55,9 +55,15 @@ class PhaseClock:
         return out
 
     def table(self) -> str:
-        rows = ["phase            runs  compute ms   wall ms (with MAVLink)   paper ms",
-                "---------------  ----  ----------   ----------------------   --------"]
-        for name, s in self.summary().items():
-            rows.append(f"{name:<15}  {s['count']:>4}  {s['compute_ms']:>10.3f}   "
-                        f"{s['wall_ms']:>22.2f}   {s['paper_ms']:>8}")
-        return "\n".join(rows)
+        return phase_table(self.summary())
+
+
+def phase_table(summary: dict[str, dict[str, float]]) -> str:
+    """The phase table beside the paper's figures, from a summary (live or
+    read back from a run's log)."""
+    rows = ["phase            runs  compute ms   wall ms (with MAVLink)   paper ms",
+            "---------------  ----  ----------   ----------------------   --------"]
+    for name, s in summary.items():
+        rows.append(f"{name:<15}  {s['count']:>4}  {s['compute_ms']:>10.3f}   "
+                    f"{s['wall_ms']:>22.2f}   {s['paper_ms']:>8}")
+    return "\n".join(rows)

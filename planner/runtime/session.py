@@ -11,12 +11,18 @@ from pathlib import Path
 
 from ..clock import MissionClock
 from ..errors import MavcoopError
+from ..formats.export import MissionExporter
 from ..link.hub import Hub
+from ..link.mission_client import TransferOutcome
 from ..link.tlog import TlogWriter
 from ..mission.model import Mission
-from ..report.mapplot import MapData, draw
+from ..report.files import write_run_files
+from ..report.journal import JournalWriter
+from ..report.replay import read_log
 from .controller import MissionController, OperatorEvent, RunError, RunOptions
-from .timeline import Timeline
+from .missions import PlannedMission
+from .state import Aircraft
+from .timeline import Event, Timeline
 
 
 @dataclass
@@ -93,22 +99,68 @@ def status_table(c: MissionController) -> str:
     return "\n".join(rows)
 
 
+class ExportingController(MissionController):
+    """The controller that also writes every mission it uploads as .plan and
+    .waypoints files (planner/formats/export.py)."""
+
+    exporter: MissionExporter
+
+    async def upload(self, ac: Aircraft, plan: PlannedMission) -> TransferOutcome:
+        result = await super().upload(ac, plan)
+        if result.ok and ac.profile is not None:
+            task = self.state.tasks[ac.task] if ac.task is not None else None
+            self.exporter.write(ac.spec, list(plan.items), home_at_seq0=ac.profile.home_at_seq0,
+                                task=task.spec if task else None,
+                                lane_end_seqs=plan.lane_end_seq if task else {},
+                                altitude=self._task_altitude(task) if task else 0.0)
+        return result
+
+
+def _journal_start(journal: JournalWriter, cfg: SessionConfig, clock: MissionClock) -> None:
+    try:
+        xml = Path(cfg.mission.source).read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise MavcoopError(f"{cfg.mission.source}: cannot read the mission to record it: {exc}") from None
+    journal.record("start", unix0=clock.unix() - clock.now(), speedup=cfg.speedup,
+                   mission_file=str(cfg.mission.source), mission_xml=xml)
+
+
+def _journal_end(journal: JournalWriter, c: MissionController) -> None:
+    journal.record(
+        "end", finished=c.finished_reason,
+        lanes={t.name: [[ln.index, *ln.start, *ln.end] for ln in t.lanes] for t in c.state.tasks.values()},
+        advisories=[{"time": r.time, "aircraft": r.name, "sense": r.sense, "target": r.target,
+                     "intruder": r.intruder, "position": list(r.position)} for r in c.advisories],
+        phases=c.phases.summary(),
+        aircraft={a.name: a.status.value for a in c.state.aircraft.values()},
+        tasks={t.name: t.status.value for t in c.state.tasks.values()})
+
+
 async def run_session(cfg: SessionConfig) -> MissionController:
     clock = MissionClock(cfg.speedup)
     cfg.out_dir.mkdir(parents=True, exist_ok=True)
     tlog = TlogWriter(cfg.out_dir / f"{cfg.mission.name}.tlog", clock.unix)
+    journal = JournalWriter(tlog.write)
+    _journal_start(journal, cfg, clock)
     timeline = Timeline(echo=None if cfg.quiet else sys.stdout)
+
+    def to_journal(e: Event) -> None:
+        journal.record("event", t=e.time, event=e.kind, subject=e.subject, text=e.text)
+
+    timeline.listeners.append(to_journal)
     hub = Hub(clock, tlog)
     try:
         for url in cfg.connect:
             await hub.connect(url)
-        controller = MissionController(cfg.mission, hub, clock, timeline, cfg.options)
+        controller = ExportingController(cfg.mission, hub, clock, timeline, cfg.options)
+        controller.exporter = MissionExporter(cfg.mission, cfg.out_dir)
         prompt = asyncio.get_running_loop().create_task(_prompt(controller)) if cfg.interactive else None
         try:
             await controller.run()
         finally:
             if prompt is not None:
                 prompt.cancel()
+            _journal_end(journal, controller)
     finally:
         await hub.close()
         tlog.close()
@@ -118,11 +170,9 @@ async def run_session(cfg: SessionConfig) -> MissionController:
 def write_report(c: MissionController, cfg: SessionConfig) -> dict[str, Path]:
     out = cfg.out_dir
     paths = {"tlog": out / f"{cfg.mission.name}.tlog"}
-    data = MapData(
-        cfg.mission, c.tracks, {t.name: t.lanes for t in c.state.tasks.values()},
-        {a.name: a.death for a in c.state.aircraft.values() if a.death is not None},
-        [(r.time, r.name, r.sense, *r.position) for r in c.advisories])
-    paths["map"] = draw(data, out / f"{cfg.mission.name}-map.png")
+    # The pictures, timeline and phase table come from the log, by the code
+    # `planner replay` runs, so a replay redraws the same files.
+    paths.update(write_run_files(read_log(paths["tlog"]), out, cfg.mission.name))
     summary = {
         "mission": cfg.mission.name,
         "finished": c.finished_reason,
@@ -146,7 +196,10 @@ def final_report(c: MissionController, paths: dict[str, Path]) -> str:
     lines = ["", "== final statuses ==", status_table(c), "",
              "== phases (paper: Dell E6520, i7-2640M; ours: this machine) ==", c.phases.table(), "",
              "== files =="]
-    lines += [f"{k:<8} {p}" for k, p in paths.items()]
+    lines += [f"{k:<9} {p}" for k, p in paths.items()]
+    if isinstance(c, ExportingController) and c.exporter.counts:
+        lines.append(f"missions  {c.exporter.out_dir}/<aircraft>.plan and .waypoints (last upload), "
+                     f"{c.exporter.out_dir / 'missions'}/ (all {sum(c.exporter.counts.values())})")
     return "\n".join(lines)
 
 

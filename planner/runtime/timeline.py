@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
-from typing import TextIO
+from typing import Callable, TextIO
 
 
 @dataclass(frozen=True)
@@ -21,12 +21,15 @@ class Event:
 class Timeline:
     echo: TextIO | None = None
     events: list[Event] = field(default_factory=list)
+    listeners: list[Callable[[Event], None]] = field(default_factory=list)   # e.g. the log's journal
 
     def add(self, time: float, kind: str, subject: str, text: str) -> Event:
         event = Event(time, kind, subject, text)
         self.events.append(event)
         if self.echo is not None:
             print(event, file=self.echo, flush=True)
+        for listener in self.listeners:
+            listener(event)
         return event
 
     def of_kind(self, kind: str) -> list[Event]:

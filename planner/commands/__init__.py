@@ -1,0 +1,1 @@
+"""Subcommands that live in their own modules (see planner/cli.py)."""

@@ -1,0 +1,1 @@
+"""File formats operators already use: QGroundControl .plan, QGC WPL 110, KML, GeoJSON."""

@@ -1,0 +1,79 @@
+"""The planner's own account of a run, kept in its .tlog beside the MAVLink
+traffic, so that the log alone is enough to replay the run: the mission file
+at the start, every timeline event as it happens, and at the end the lanes,
+advisories and phase timings.
+
+Each record is a JSON document, zlib-compressed and cut into MAVLink TUNNEL
+messages (payload_type 49344, in the range the MAVLink spec leaves to local
+use) from the planner (sysid 255, compid 190) to itself. They are written to
+the log only, never sent on a link. Any MAVLink tool reads past them
+(`mavlogdump.py --types TUNNEL` shows them).
+"""
+from __future__ import annotations
+
+import json
+import struct
+import zlib
+from typing import Any, Callable
+
+from ..link.wire import GCS_COMPID, GCS_SYSID, MAV
+
+PAYLOAD_TYPE = 0xC0C0        # 49344: > 32767, a "local" TUNNEL payload type
+_HEADER = struct.Struct("<HHH")   # document id, chunk index, chunk count
+CHUNK = 128 - _HEADER.size
+
+
+class _Capture:
+    def __init__(self) -> None:
+        self.buf = b""
+
+    def write(self, data: bytes) -> None:
+        self.buf = bytes(data)
+
+
+class JournalWriter:
+    """Packs documents into TUNNEL packets and hands them to `write` (the
+    tlog's writer)."""
+
+    def __init__(self, write: Callable[[bytes], None]) -> None:
+        self._write = write
+        self._sink = _Capture()
+        self._mav = MAV.MAVLink(self._sink, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
+        self._next_id = 0
+
+    def record(self, kind: str, **data: Any) -> None:
+        blob = zlib.compress(json.dumps({"kind": kind, **data}, allow_nan=True).encode())
+        doc = self._next_id
+        self._next_id = (self._next_id + 1) & 0xFFFF
+        chunks = [blob[i:i + CHUNK] for i in range(0, len(blob), CHUNK)] or [b""]
+        for k, part in enumerate(chunks):
+            payload = _HEADER.pack(doc, k, len(chunks)) + part
+            msg = MAV.MAVLink_tunnel_message(GCS_SYSID, GCS_COMPID, PAYLOAD_TYPE, len(payload),
+                                             list(payload.ljust(128, b"\0")))
+            self._mav.send(msg)
+            self._write(self._sink.buf)
+
+
+class JournalReader:
+    """Feed it TUNNEL messages in log order; it returns each document once
+    its last chunk is in."""
+
+    def __init__(self) -> None:
+        self._parts: dict[int, dict[int, bytes]] = {}
+
+    def feed(self, msg) -> dict | None:
+        if msg.get_srcSystem() != GCS_SYSID or msg.payload_type != PAYLOAD_TYPE:
+            return None
+        raw = bytes(msg.payload[:msg.payload_length])
+        if len(raw) < _HEADER.size:
+            return None
+        doc, k, n = _HEADER.unpack_from(raw)
+        parts = self._parts.setdefault(doc, {})
+        parts[k] = raw[_HEADER.size:]
+        if len(parts) < n:
+            return None
+        del self._parts[doc]
+        try:
+            return json.loads(zlib.decompress(b"".join(parts[i] for i in range(n))))
+        except (zlib.error, ValueError, KeyError):
+            return None
