@@ -37,6 +37,7 @@ from .qgcplan import FenceCircle, FencePolygon
 DEFAULT_SPEED = {AircraftType.FIXED_WING: 15.0, AircraftType.MULTIROTOR: 8.0}
 STANDBY_RING = 250.0          # m from home for standby points not given by rally points
 MAX_FLEET_DISTANCE = 20_000.0  # m: a --fleet mission farther than this is another site
+MAX_ZONE_DISTANCE = 50_000.0   # m from home: farther is a mistake (swapped lat/lon, wrong origin)
 _NAME = re.compile(r"[^A-Za-z0-9_.-]+")
 
 
@@ -183,6 +184,12 @@ def build_mission_xml(imp: Imported, opt: ConvertOptions) -> tuple[bytes, Missio
     for z in imp.zones:
         tname = _safe(z.name, {t["name"] for t in tasks})
         local = [origin.to_local(lat, lon) for lat, lon in z.polygon]
+        far = max(math.hypot(x, y) for x, y in local)
+        if far > MAX_ZONE_DISTANCE:
+            problems.append(_at(z.where, f"zone {z.name!r} is {far / 1000:.0f} km from home "
+                                         f"({origin.lat:.5f}, {origin.lon:.5f}): wrong origin, or "
+                                         "latitude and longitude swapped?"))
+            continue
         why = convexity_problem(local)
         if why is not None:
             problems.append(_at(z.where, f"survey zone {z.name!r}: {why}; the planner sweeps convex "

@@ -5,9 +5,14 @@ line, 12 tab-separated fields
     INDEX CURRENT FRAME COMMAND P1 P2 P3 P4 LAT LON ALT AUTOCONTINUE
 
 Line 0 is home (ArduPilot's seq 0). Latitude and longitude are degrees in the
-file; on the wire they are degE7 integers, so they are written with 7
-decimals, which is exact both ways, and every other number with Python's
-shortest round-trip repr (pymavlink's own writer keeps only 6 decimals).
+file and degE7 integers on the wire. Seven decimals are not enough: MAVProxy
+turns degrees back into degE7 with int(x * 1e7), which truncates, and about
+6 % of 7-decimal values come back one degE7 short (float error below the
+integer). So each coordinate is written a quarter of a degE7 step away from
+zero, with 9 decimals: readers that round (MAVSDK, QGroundControl) and
+readers that truncate (MAVProxy) both get the exact integer back. Every
+other number is written with Python's shortest round-trip repr (pymavlink's
+own writer keeps only 6 decimals).
 """
 from __future__ import annotations
 
@@ -54,18 +59,29 @@ def text_frame(frame: int) -> int:
     return _TEXT_FRAME.get(frame, frame)
 
 
+def _quarters(value: int) -> tuple[str, int]:
+    """degE7 -> (sign, |value| in quarter-degE7 steps, a quarter step away from zero)."""
+    return ("-" if value < 0 else ""), 4 * abs(value) + 1
+
+
 def degrees(item: MissionItem) -> tuple[float, float]:
-    """An item's x, y as the file holds them: degrees, or as-is for local frames."""
+    """An item's x, y as a file holds them: degrees (see the module doc for
+    the quarter step), or as-is for local frames."""
     if item.frame in _LOCAL_FRAMES:
         return float(item.x), float(item.y)
-    return item.x / 1e7, item.y / 1e7
+    return deg_value(item.x), deg_value(item.y)
+
+
+def deg_value(value: int) -> float:
+    sign, q = _quarters(value)
+    return (-1 if sign else 1) * q / 4e7
 
 
 def _deg(value: int) -> str:
-    """degE7 integer -> exact decimal degrees with 7 decimals."""
-    sign = "-" if value < 0 else ""
-    whole, frac = divmod(abs(value), 10_000_000)
-    return f"{sign}{whole}.{frac:07d}"
+    """degE7 integer -> decimal degrees, 9 decimals (module doc)."""
+    sign, q = _quarters(value)
+    whole, frac = divmod(q, 40_000_000)
+    return f"{sign}{whole}.{frac * 25:09d}"
 
 
 def _num(value: float) -> str:
