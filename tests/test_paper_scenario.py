@@ -217,3 +217,29 @@ def test_tcas_one_climbs_one_descends_over_mavlink_then_both_return(paper_run):
         assert during and max(sign * vz for vz in during) > 0.5, (
             f"sysid {sysid} never reported {'climbing' if sign > 0 else 'descending'}: {during}")
     assert any(e["kind"] == "tcas" for e in summary["timeline"])
+
+
+def test_replay_of_the_paper_log_gives_its_allocations_death_takeover_and_advisories(paper_run):
+    """`planner replay` reads the run's .tlog alone: the key events and the
+    TCAS advisories are those the live run reported, and the report files
+    (map, altitude plot with the advisories, timeline, phases) are there."""
+    from planner.report.replay import read_log
+    from planner.runtime.timeline import Event
+
+    _, _, _, summary, out = paper_run
+    log = read_log(out / "paper.tlog")
+    live = [Event(e["time"], e["kind"], e["subject"], e["text"]) for e in summary["timeline"]]
+    key = {"allocate", "takeover", "tcas", "operator"}
+    replayed = [e for e in log.events if e.kind in key or (e.kind == "status" and "DEAD" in e.text)]
+    assert replayed == [e for e in live if e.kind in key or (e.kind == "status" and "DEAD" in e.text)]
+    assert {e.kind for e in replayed} >= {"allocate", "takeover", "tcas", "status"}
+    assert [(a[0], a[1], a[2]) for a in log.advisories] == [
+        (a["time"], a["aircraft"], a["sense"]) for a in summary["advisories"]]
+    assert {a["sense"] for a in summary["advisories"]} == {-1, 1}
+    assert set(log.deaths()) == {"red"}
+    for name in ("paper-map.png", "paper-altitude.png"):
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
+    md = (out / "paper-timeline.md").read_text()
+    assert "WORKING -> DEAD" in md and "### blue" in md
+    assert "updating" in (out / "paper-phases.txt").read_text()

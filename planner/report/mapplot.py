@@ -35,7 +35,6 @@ def color_of(mission: Mission, name: str) -> str:
     return _ON_WHITE.get(color, color)
 
 
-_color = color_of
 
 
 def draw(data: MapData, path: Path | str) -> Path:
@@ -63,18 +62,18 @@ def draw(data: MapData, path: Path | str) -> Path:
     for name, track in data.tracks.items():
         if not track:
             continue
-        color = _color(m, name)
+        color = color_of(m, name)
         xs, ys = [p[1] for p in track], [p[2] for p in track]
         ax.plot(xs, ys, color=color, lw=1.3, label=name)
         axz.plot([p[0] for p in track], [p[3] for p in track], color=color, lw=1.3, label=name)
     for name, (x, y, _) in data.deaths.items():
-        ax.plot(x, y, marker="X", color=_color(m, name), mec="black", ms=14)
+        ax.plot(x, y, marker="X", color=color_of(m, name), mec="black", ms=14)
         ax.annotate(f"{name} DEAD", (x, y), textcoords="offset points", xytext=(8, -12),
                     fontsize=9, weight="bold")
     for t, name, sense, x, y, alt in data.advisories:
         marker = "^" if sense > 0 else "v"
-        ax.plot(x, y, marker=marker, color=_color(m, name), mec="black", ms=9)
-        axz.plot(t, alt, marker=marker, color=_color(m, name), mec="black", ms=9)
+        ax.plot(x, y, marker=marker, color=color_of(m, name), mec="black", ms=9)
+        axz.plot(t, alt, marker=marker, color=color_of(m, name), mec="black", ms=9)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x east (m)")
     ax.set_ylabel("y north (m)")
