@@ -48,6 +48,22 @@ def timeline_markdown(log: RunLog) -> str:
     return "\n".join(lines)
 
 
+def manoeuvres(log: RunLog) -> list[tuple[float, float, str]]:
+    """(start, end, aircraft) of each TCAS manoeuvre: from its first advisory
+    to its "clear of conflict" (or the end of the log)."""
+    spans, open_at = [], {}
+    end = max((e.time for e in log.events), default=0.0)
+    for e in log.events:
+        if e.kind != "tcas" or "/" in e.subject:
+            continue
+        if _TARGET.match(e.text):
+            open_at.setdefault(e.subject, e.time)
+        elif e.text.startswith("clear of conflict") and e.subject in open_at:
+            spans.append((open_at.pop(e.subject), e.time, e.subject))
+    spans += [(t, end, name) for name, t in open_at.items()]
+    return spans
+
+
 def write_run_files(log: RunLog, out_dir: Path | str, stem: str) -> dict[str, Path]:
     out = Path(out_dir)
     data = log.map_data()
@@ -61,7 +77,8 @@ def write_run_files(log: RunLog, out_dir: Path | str, stem: str) -> dict[str, Pa
         if hit:
             targets[(e.time, e.subject)] = float(hit.group(2))
     paths = {"map": draw(data, out / f"{stem}-map.png"),
-             "altitude": draw_altitude(data, deaths_at, out / f"{stem}-altitude.png", targets),
+             "altitude": draw_altitude(data, deaths_at, out / f"{stem}-altitude.png", targets,
+                                       manoeuvres(log)),
              "timeline": write_atomic(out / f"{stem}-timeline.md", timeline_markdown(log))}
     if log.phases:
         paths["phases"] = write_atomic(out / f"{stem}-phases.txt", phase_table(log.phases) + "\n")
