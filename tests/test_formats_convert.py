@@ -271,3 +271,27 @@ def test_overview_of_an_existing_mission_keeps_its_waypoints():
         s["doJumpId"] for i in doc["mission"]["items"] if i["type"] == "ComplexItem"
         for s in i["TransectStyleComplexItem"]["Items"]]
     assert sorted(jump_ids) == list(range(1, len(jump_ids) + 1))
+
+
+def test_geofence_and_rally_references_are_checked_with_their_line():
+    from planner.errors import MissionFileError
+    from planner.mission.xmlio import parse_mission
+    text = (ROOT / "missions" / "two-planes.xml").read_text().replace(
+        "</mission>", """  <geofence>
+    <polygon vertices="Z1 Z2 NOPE"/>
+    <circle center="SB1" radius="-5" inclusion="false"/>
+  </geofence>
+  <rally points="SB2 GONE"/>
+</mission>""")
+    with pytest.raises(MissionFileError) as exc:
+        parse_mission(text.encode(), "m.xml")
+    lines = text.splitlines()
+    at = {tag: next(i for i, ln in enumerate(lines, 1) if tag in ln) for tag in ("<polygon", "<circle", "<rally")}
+    msg = str(exc.value)
+    assert f"m.xml:{at['<polygon']}: <geofence> polygon: vertex waypoint 'NOPE' is not declared" in msg
+    assert f"m.xml:{at['<circle']}: <circle>: radius=-5 must be > 0" in msg
+    assert f"m.xml:{at['<rally']}: <rally>: point waypoint 'GONE' is not declared" in msg
+    good = parse_mission(text.replace("NOPE", "AF").replace('"-5"', '"40"').replace(" GONE", "").encode(), "m.xml")
+    assert [(z.vertices, z.center, z.radius, z.inclusion) for z in good.geofence] == [
+        (("Z1", "Z2", "AF"), "", 0.0, True), ((), "SB1", 40.0, False)]
+    assert good.rally == ("SB2",)

@@ -172,14 +172,18 @@ def _ring(points: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
     return tuple(points)
 
 
-# -- QGroundControl .plan ---------------------------------------------------------
-def read_plan(path: str | Path) -> Imported:
+def _json_file(path: str | Path, what: str) -> tuple[Path, dict, _Json, Imported]:
+    """Read a JSON file whose root must be an object."""
     p = Path(path)
     root = _load_json(p)
-    j = _Json(str(p))
-    out = Imported(str(p))
     if not isinstance(root, dict):
-        raise MissionFileError([PathProblem(str(p), 0, "expected a JSON object", path="(root)")])
+        raise MissionFileError([PathProblem(str(p), 0, f"expected {what} object", path="(root)")])
+    return p, root, _Json(str(p)), Imported(str(p))
+
+
+# -- QGroundControl .plan ---------------------------------------------------------
+def read_plan(path: str | Path) -> Imported:
+    p, root, j, out = _json_file(path, "a JSON (.plan)")
     if root.get("fileType") != "Plan":
         j.bad("fileType", f"is {json.dumps(root.get('fileType'))}, expected \"Plan\"")
     if root.get("version") != 1:
@@ -308,12 +312,7 @@ def _plan_item(j: _Json, out: Imported, item: Any, where: str) -> None:
 
 # -- GeoJSON ------------------------------------------------------------------------
 def read_geojson(path: str | Path) -> Imported:
-    p = Path(path)
-    root = _load_json(p)
-    j = _Json(str(p))
-    out = Imported(str(p))
-    if not isinstance(root, dict):
-        raise MissionFileError([PathProblem(str(p), 0, "expected a GeoJSON object", path="(root)")])
+    p, root, j, out = _json_file(path, "a GeoJSON")
     kind = root.get("type")
     if kind == "FeatureCollection":
         features = j.get(root, "features", "", list) or []

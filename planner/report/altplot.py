@@ -12,7 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .mapplot import MapData, color_of  # noqa: E402
+from .mapplot import MapData, color_of, save_figure  # noqa: E402
 
 ZOOM_BEFORE, ZOOM_AFTER = 15.0, 25.0   # s around the advisories in the zoomed panel
 
@@ -64,9 +64,4 @@ def draw_altitude(data: MapData, deaths_at: dict[str, float], path: Path | str,
         _panel(ax, data, deaths_at, targets, spans, window)
         ax.set_xlim(*window)
         ax.set_title(f"the advisories, {window[0]:.0f} s to {window[1]:.0f} s (the paper's Figure 5)")
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)

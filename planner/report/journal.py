@@ -23,22 +23,14 @@ _HEADER = struct.Struct("<HHH")   # document id, chunk index, chunk count
 CHUNK = 128 - _HEADER.size
 
 
-class _Capture:
-    def __init__(self) -> None:
-        self.buf = b""
-
-    def write(self, data: bytes) -> None:
-        self.buf = bytes(data)
-
-
 class JournalWriter:
     """Packs documents into TUNNEL packets and hands them to `write` (the
     tlog's writer)."""
 
     def __init__(self, write: Callable[[bytes], None]) -> None:
         self._write = write
-        self._sink = _Capture()
-        self._mav = MAV.MAVLink(self._sink, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
+        # An encoder of its own: the hub's sequence numbers stay those of the wire.
+        self._mav = MAV.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
         self._next_id = 0
 
     def record(self, kind: str, **data: Any) -> None:
@@ -50,8 +42,9 @@ class JournalWriter:
             payload = _HEADER.pack(doc, k, len(chunks)) + part
             msg = MAV.MAVLink_tunnel_message(GCS_SYSID, GCS_COMPID, PAYLOAD_TYPE, len(payload),
                                              list(payload.ljust(128, b"\0")))
-            self._mav.send(msg)
-            self._write(self._sink.buf)
+            packet = msg.pack(self._mav)
+            self._mav.seq = (self._mav.seq + 1) % 256
+            self._write(packet)
 
 
 class JournalReader:

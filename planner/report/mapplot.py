@@ -84,6 +84,11 @@ def draw(data: MapData, path: Path | str) -> Path:
     axz.set_ylabel("altitude above home (m)")
     axz.set_title("altitude (TCAS advisories marked)")
     axz.grid(alpha=0.3)
+    return save_figure(fig, path)
+
+
+def save_figure(fig, path: Path | str) -> Path:
+    """Lay out, write the PNG (folders made as needed) and free the figure."""
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
