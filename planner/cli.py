@@ -71,8 +71,10 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
         help="fly a mission over MAVLink (the paper's Algorithm 3)",
         description="Wait for the mission's aircraft (by sysid), send them to their standby "
                     "points, allocate the tasks, follow them, replan when an aircraft dies, "
-                    "and keep them apart with TCAS. Writes a .tlog, a map PNG and a JSON "
-                    "summary to --out.",
+                    "and keep them apart with TCAS. Writes to --out: a .tlog (both directions and "
+                    "the planner's journal, see `replay`), the map and altitude PNGs, the "
+                    "timeline, the phase table, every uploaded mission as <aircraft>.plan and "
+                    ".waypoints, and a JSON summary.",
     )
     parser.add_argument("file", metavar="FILE", help="mission XML file")
     parser.add_argument("--connect", action="append", metavar="URL",

@@ -13,12 +13,12 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")     # before mavutil loads its dialect
 from pymavlink import mavwp  # noqa: E402
 
+from planner.coverage import polygon_lanes
 from planner.errors import MissionFileError  # noqa: E402
 from planner.formats.wpl import HEADER, format_wpl, parse_wpl, text_frame
 from planner.geo import GeoOrigin
 from planner.link.wire import MAV, MissionItem
 from planner.mission.xmlio import load_mission
-from planner.coverage import polygon_lanes
 from planner.profiles import ARDUPLANE
 from planner.runtime.missions import MissionBuilder
 

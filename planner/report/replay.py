@@ -111,9 +111,10 @@ def read_log(path: str | Path, mission_file: str | Path | None = None) -> RunLog
         conn.close()
     if records == 0:
         raise ReplayError(f"{p}: no MAVLink packets in this file (not a .tlog?)")
-    if start is None and mission_file is None:
-        raise ReplayError(f"{p}: the log has no mission record (not written by `planner run`?): "
-                          "give --mission FILE")
+    if (start is None or start.get("mission_xml") is None) and mission_file is None:
+        why = "has no mission record (not written by `planner run`?)" if start is None else \
+            f"names the mission {start.get('mission_file')!r} but does not hold it"
+        raise ReplayError(f"{p}: the log {why}: give --mission FILE")
     if mission_file is not None:
         mission = load_mission(mission_file)
     else:

@@ -117,10 +117,11 @@ class ExportingController(MissionController):
 
 
 def _journal_start(journal: JournalWriter, cfg: SessionConfig, clock: MissionClock) -> None:
+    """The mission file goes into the log, so a replay needs nothing else."""
     try:
-        xml = Path(cfg.mission.source).read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise MavcoopError(f"{cfg.mission.source}: cannot read the mission to record it: {exc}") from None
+        xml: str | None = Path(cfg.mission.source).read_text(encoding="utf-8-sig")
+    except OSError:
+        xml = None   # a mission not read from a file: replay will ask for --mission
     journal.record("start", unix0=clock.unix() - clock.now(), speedup=cfg.speedup,
                    mission_file=str(cfg.mission.source), mission_xml=xml)
 
