@@ -5,6 +5,7 @@ uploaded mission is written as .plan and .waypoints."""
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import json
 import os
@@ -49,6 +50,7 @@ def live(tmp_path_factory):
     return mission, out, summary, out / "two-planes.tlog"
 
 
+@functools.lru_cache(maxsize=4)
 def _records(tlog: Path):
     """(unix time, message) for every record, as mavutil reads the file."""
     conn = mavutil.mavlink_connection(str(tlog), dialect="ardupilotmega")
@@ -133,6 +135,9 @@ def test_report_files_hold_what_they_should(live):
         packed = (img * 255).astype(np.uint32) @ np.array([1 << 16, 1 << 8, 1], dtype=np.uint32)
         assert len(np.unique(packed)) > 50
         assert _has_colour(img, (0, 128, 0)) and _has_colour(img, (128, 0, 128))   # green near, purple far
+    gantt = _pixels(out / "two-planes-statuses.png")
+    for colour in ((0xfd, 0x8d, 0x3c), (0x74, 0xc4, 0x76), (0x25, 0x25, 0x25)):   # WORKING, ALIVE/DONE, DEAD
+        assert _has_colour(gantt, colour, at_least=2000), colour
     md = (out / "two-planes-timeline.md").read_text()
     for e in summary["timeline"]:
         if e["kind"] in ("status", "task"):
@@ -151,7 +156,7 @@ def test_replay_redraws_the_same_files(live, tmp_path):
     assert main(["replay", str(tlog), "--out", str(tmp_path)]) == 0
     for suffix in ("timeline.md", "phases.txt"):
         assert (tmp_path / f"two-planes-{suffix}").read_text() == (out / f"two-planes-{suffix}").read_text()
-    for suffix in ("map.png", "altitude.png"):
+    for suffix in ("map.png", "altitude.png", "statuses.png"):
         assert np.array_equal(_pixels(tmp_path / f"two-planes-{suffix}"), _pixels(out / f"two-planes-{suffix}"))
 
 
@@ -194,6 +199,18 @@ def test_every_upload_is_written_as_plan_and_waypoints(live):
         plan = json.loads((out / f"{name}.plan").read_text())
         assert any(i["type"] == "ComplexItem" and i["complexItemType"] == "survey"
                    for i in plan["mission"]["items"])
+
+
+def test_status_spans_follow_the_transitions():
+    from planner.report.gantt import status_spans
+    events = [Event(10, "status", "a", "UNSTARTED -> ALIVE: circling SB1"),
+              Event(12, "status", "b", "UNSTARTED -> ALIVE: circling SB2"),
+              Event(20, "status", "a", "ALIVE -> WORKING: task z"),
+              Event(20, "allocate", "a", "z: cost 3"),
+              Event(35, "status", "a", "WORKING -> DEAD: battery FAILED")]
+    assert status_spans(events, "status", "a", "UNSTARTED", 50) == [
+        (0.0, 10, "UNSTARTED", ""), (10, 20, "ALIVE", "circling SB1"),
+        (20, 35, "WORKING", "task z"), (35, 50, "DEAD", "battery FAILED")]
 
 
 def _strip_journal(src: Path, dst: Path) -> None:

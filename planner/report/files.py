@@ -1,7 +1,7 @@
 """The run report in out/, all drawn from the run's .tlog (planner/report/
 replay.py), so that `planner run` and `planner replay LOG` write the same
 files: the map, the altitude plot, the timeline per aircraft and task, and
-the phase table."""
+the phase table, and the statuses as a Gantt chart."""
 from __future__ import annotations
 
 import re
@@ -10,6 +10,7 @@ from pathlib import Path
 from ..formats.atomic import write_atomic
 from ..runtime.phases import phase_table
 from .altplot import draw_altitude
+from .gantt import draw_gantt
 from .mapplot import draw
 from .replay import RunLog
 
@@ -79,6 +80,10 @@ def write_run_files(log: RunLog, out_dir: Path | str, stem: str) -> dict[str, Pa
     paths = {"map": draw(data, out / f"{stem}-map.png"),
              "altitude": draw_altitude(data, deaths_at, out / f"{stem}-altitude.png", targets,
                                        manoeuvres(log)),
+             "statuses": draw_gantt(log.events, [a.name for a in log.mission.aircraft],
+                                    [t.name for t in log.mission.tasks],
+                                    f"mission '{log.mission.name}': statuses over time",
+                                    out / f"{stem}-statuses.png"),
              "timeline": write_atomic(out / f"{stem}-timeline.md", timeline_markdown(log))}
     if log.phases:
         paths["phases"] = write_atomic(out / f"{stem}-phases.txt", phase_table(log.phases) + "\n")
