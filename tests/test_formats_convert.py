@@ -295,3 +295,27 @@ def test_geofence_and_rally_references_are_checked_with_their_line():
     assert [(z.vertices, z.center, z.radius, z.inclusion) for z in good.geofence] == [
         (("Z1", "Z2", "AF"), "", 0.0, True), ((), "SB1", 40.0, False)]
     assert good.rally == ("SB2",)
+
+
+def test_waypoint_file_converts_home_and_waypoints(tmp_path):
+    """A Mission Planner / MAVProxy waypoint file: home from line 0, the
+    positioned items as waypoints (relative and AMSL altitudes), DO_ items dropped."""
+    src = tmp_path / "route.waypoints"
+    src.write_text("QGC WPL 110\n"
+                   "0\t1\t0\t16\t0\t0\t0\t0\t43.46223\t1.27289\t185.0\t1\n"
+                   "1\t0\t3\t22\t15\t0\t0\t0\t0\t0\t40\t1\n"
+                   "2\t0\t3\t16\t0\t0\t0\t0\t43.4650\t1.2700\t80\t1\n"
+                   "3\t0\t3\t178\t1\t16\t-1\t0\t0\t0\t0\t1\n"
+                   "4\t0\t0\t16\t0\t0\t0\t0\t43.4660\t1.2760\t275.5\t1\n")
+    out = tmp_path / "route.xml"
+    r = convert(str(src), str(out), "--aircraft", "a:1:fixedwing")
+    assert r.returncode == 0, r.stderr
+    m = load_mission(out)
+    assert (m.home.lat, m.home.lon, m.home.alt) == (43.46223, 1.27289, 185.0)
+    assert [n for n in m.waypoints if n.startswith("WP")] == ["WP1", "WP2"]
+    assert global_of(m, "WP1") == pytest.approx((43.4650, 1.2700), abs=DEG) and m.waypoint("WP1").alt == 80
+    assert m.waypoint("WP2").alt == pytest.approx(90.5)
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t43.46\t1.27\t185\t1\n1\t0\t3\t16\t0\t0\n")
+    r = convert(str(bad), str(out), "--aircraft", "a:1:fixedwing")
+    assert r.returncode == 2 and f"{bad}:3: expected 12 fields, found 6" in r.stderr

@@ -1,5 +1,6 @@
-"""`python -m planner convert IN OUT.xml`: a QGroundControl .plan, KML or
-GeoJSON into a mission XML (rules in planner/formats/convert.py)."""
+"""`python -m planner convert IN OUT.xml`: a QGroundControl .plan, KML,
+GeoJSON or QGC WPL 110 file into a mission XML (rules in
+planner/formats/convert.py)."""
 from __future__ import annotations
 
 import argparse
@@ -36,12 +37,12 @@ def _spacing(text: str) -> float:
 
 def add_convert_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "convert", help="QGroundControl .plan, KML or GeoJSON -> mission XML",
+        "convert", help="QGroundControl .plan, KML, GeoJSON or waypoint file -> mission XML",
         description="Import survey zones (polygons), waypoints, geofence and rally points into a "
                     "mission XML for `planner run`. The fleet comes from --fleet (an existing "
                     "mission's aircraft, standby points, settings and landing) and/or --aircraft. "
                     "OUT is written only when the whole result validates.")
-    p.add_argument("input", metavar="IN", help=".plan, .kml, .geojson or .json file")
+    p.add_argument("input", metavar="IN", help=".plan, .kml, .geojson/.json or .waypoints/.txt file")
     p.add_argument("output", metavar="OUT.xml", help="mission XML to write")
     p.add_argument("--fleet", metavar="MISSION.xml", help="take the fleet from this mission file")
     p.add_argument("--aircraft", action="append", default=[], metavar="NAME:SYSID:TYPE[:SPEED]",

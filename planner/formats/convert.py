@@ -1,4 +1,4 @@
-"""From an imported plan (QGC .plan, KML, GeoJSON) and a fleet to a mission
+"""From an imported plan (QGC .plan, KML, GeoJSON, QGC WPL 110) and a fleet to a mission
 XML that `python -m planner validate` accepts.
 
 What becomes what:

@@ -1,5 +1,5 @@
-"""Readers for what operators plan with: QGroundControl `.plan`, KML and
-GeoJSON. Each returns the same `Imported` picture in WGS84 degrees
+"""Readers for what operators plan with: QGroundControl `.plan`, KML,
+GeoJSON and `QGC WPL 110` waypoint files. Each returns the same `Imported` picture in WGS84 degrees
 (polygons as (lat, lon), normalised at this boundary: KML and GeoJSON write
 lon first, QGC lat first), or raises MissionFileError naming the place:
 FILE:LINE for XML and JSON syntax, FILE: json.path for a bad JSON value.
@@ -18,6 +18,7 @@ from lxml import etree
 from ..errors import MissionFileError, Problem
 from ..mission.model import AircraftType
 from .qgcplan import FenceCircle, FencePolygon
+from .wpl import parse_wpl
 
 MAX_BYTES = 16 * 1024 * 1024
 
@@ -76,10 +77,12 @@ def read_any(path: str | Path) -> Imported:
     """By extension: .plan, .kml, .geojson / .json."""
     p = Path(path)
     ext = p.suffix.lower()
-    readers = {".plan": read_plan, ".kml": read_kml, ".geojson": read_geojson, ".json": read_geojson}
+    readers = {".plan": read_plan, ".kml": read_kml, ".geojson": read_geojson, ".json": read_geojson,
+               ".waypoints": read_waypoints, ".txt": read_waypoints}
     if ext not in readers:
         raise MissionFileError([Problem(str(p), 0, f"unknown input type {ext or '(none)'!r}: "
-                                                   "expected .plan, .kml, .geojson or .json")])
+                                                   "expected .plan, .kml, .geojson, .json, .waypoints "
+                                                   "or .txt (QGC WPL 110)")])
     return readers[ext](p)
 
 
@@ -308,6 +311,36 @@ def _plan_item(j: _Json, out: Imported, item: Any, where: str) -> None:
         out.zones.append(Zone(name, tuple(ring), f"{out.source}: {where}", spacing, altitude))  # type: ignore[arg-type]
     elif kind is not None:
         j.bad(f"{where}.type", f"is {kind!r}, expected \"SimpleItem\" or \"ComplexItem\"")
+
+
+# -- QGC WPL 110 (Mission Planner, MAVProxy) --------------------------------------------
+def read_waypoints(path: str | Path) -> Imported:
+    """Line 0 is home (ArduPilot); positioned items become waypoints."""
+    p = Path(path)
+    try:
+        text = _read_bytes(p).decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise MissionFileError([Problem(str(p), 0, f"not UTF-8: {exc.reason}")]) from None
+    items = parse_wpl(text, str(p))
+    out = Imported(str(p))
+    if items and items[0].frame in _FRAME_AMSL:
+        out.home = (items[0].lat, items[0].lon, items[0].alt)
+    for it in items[1:]:
+        if it.command not in _NAV_WITH_POSITION or (it.lat == 0 and it.lon == 0):
+            continue
+        line = it.index + 2          # the header is line 1, item 0 line 2
+        alt: float | None = it.alt
+        if it.frame in _FRAME_AMSL:
+            if out.home is None:
+                raise MissionFileError([Problem(str(p), line, "an AMSL altitude (frame 0) needs a home "
+                                                              "on line 0")])
+            alt = it.alt - out.home[2]
+        elif it.frame not in _FRAME_RELATIVE and it.frame not in _FRAME_TERRAIN:
+            raise MissionFileError([Problem(str(p), line, f"frame {it.frame} has no geographic position")])
+        out.points.append(Point(f"WP{len(out.points) + 1}", it.lat, it.lon, alt, f"{p}:{line}"))
+    if not out.points:
+        raise MissionFileError([Problem(str(p), 0, "no positioned item (waypoint, loiter, land) after home")])
+    return out
 
 
 # -- GeoJSON ------------------------------------------------------------------------

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..link.wire import MAV, MissionItem
+from ..link.wire import MissionItem
 from .wpl import degrees, text_frame
 
 GROUND_STATION = "mavcoop"
@@ -160,20 +160,3 @@ def plan_document(items: Sequence[MissionItem], home: tuple[float, float, float]
 def dumps(document: dict) -> str:
     """JSON text as QGC writes it (indented; NaN never appears: it is null)."""
     return json.dumps(document, indent=4, allow_nan=False) + "\n"
-
-
-def items_of(document: dict) -> list[MissionItem]:
-    """The flat item list a reader uploads (MAVSDK's rule: SimpleItems, and
-    each survey's expanded Items), without home."""
-    flat: list[MissionItem] = []
-    for entry in document["mission"]["items"]:
-        subs = entry["TransectStyleComplexItem"]["Items"] if entry["type"] == "ComplexItem" else [entry]
-        for s in subs:
-            p = [math.nan if v is None else v for v in s["params"]]
-            frame = s["frame"]
-            local = frame in (MAV.MAV_FRAME_MISSION,)
-            flat.append(MissionItem(s["command"], frame, p[0], p[1], p[2], p[3],
-                                    x=int(p[4]) if local else round(p[4] * 1e7),
-                                    y=int(p[5]) if local else round(p[5] * 1e7),
-                                    z=p[6], autocontinue=int(s["autoContinue"])))
-    return flat
