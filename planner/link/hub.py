@@ -21,6 +21,9 @@ from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV
 
 log = logging.getLogger(__name__)
 TICK_WALL = 0.005   # how often transactions are ticked, wall seconds
+# A ground station's HEARTBEAT, 1 Hz of mission time: ArduPilot's and PX4's
+# GCS (datalink) failsafes watch for it once they have heard the GCS at all.
+HEARTBEAT_PERIOD = 1.0
 
 
 class Transaction(Protocol):
@@ -64,6 +67,7 @@ class Hub:
         self._subscribers: list[Callable[[Any], None]] = []
         self._active: list[tuple[Transaction, asyncio.Future]] = []
         self._ticker: asyncio.Task | None = None
+        self._beater: asyncio.Task | None = None
         self.sent = 0
         self.received = 0
         self.bad_packets = 0
@@ -73,17 +77,20 @@ class Hub:
         transport = await open_transport(url, self._on_datagram)
         self.transports.append(transport)
         if self._ticker is None:
-            self._ticker = asyncio.get_running_loop().create_task(self._tick_loop())
+            loop = asyncio.get_running_loop()
+            self._ticker = loop.create_task(self._tick_loop())
+            self._beater = loop.create_task(self._heartbeat_loop())
         return transport
 
     async def close(self) -> None:
-        if self._ticker is not None:
-            self._ticker.cancel()
-            try:
-                await self._ticker
-            except asyncio.CancelledError:
-                pass
-            self._ticker = None
+        for task in (self._ticker, self._beater):
+            if task is not None:
+                task.cancel()
+                try:
+                    await task
+                except asyncio.CancelledError:
+                    pass
+        self._ticker = self._beater = None
         for t in self.transports:
             t.close()
         for _, fut in self._active:
@@ -150,6 +157,27 @@ class Hub:
         if self.tlog is not None:
             self.tlog.write(data)
         return True
+
+    def broadcast(self, msg) -> int:
+        """Send `msg` once along every distinct route (vehicles behind one
+        router share one); how many datagrams went out."""
+        places = {(id(r.transport), r.address): r for r in self.routes.values()}
+        if not places:
+            return 0
+        data = self.pack(msg)
+        for route in places.values():
+            route.transport.send(data, route.address)
+        self.sent += len(places)
+        if self.tlog is not None:
+            self.tlog.write(data)
+        return len(places)
+
+    async def _heartbeat_loop(self) -> None:
+        beat = MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0,
+                                             MAV.MAV_STATE_ACTIVE, 3)
+        while True:
+            self.broadcast(beat)
+            await self.clock.sleep(HEARTBEAT_PERIOD)
 
     def _send_all(self, sysid: int, messages: list) -> None:
         for m in messages:
