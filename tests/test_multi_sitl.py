@@ -163,3 +163,32 @@ def test_listen_port_out_of_range_or_taken_is_a_clear_error(capsys):
                            cwd=ROOT, capture_output=True, text=True, timeout=20)
     assert r.returncode == 2 and r.stderr.startswith("sitl: error:") and "Traceback" not in r.stderr
     assert "in use" in r.stderr
+
+
+def test_a_listening_peer_hears_the_planner_heartbeat_before_it_has_said_anything():
+    """udpout to a socket that has sent nothing: no route yet, yet it gets the
+    GCS HEARTBEAT (how a listening vehicle or router learns of the planner)."""
+    async def scenario() -> list:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as peer:
+            peer.bind(("127.0.0.1", 0))
+            peer.setblocking(False)
+            hub = Hub(MissionClock(10.0))
+            try:
+                await hub.connect(f"udpout:127.0.0.1:{peer.getsockname()[1]}")
+                parser, beats = MAV.MAVLink(None), []
+
+                def heard() -> bool:
+                    try:
+                        beats.extend(m for m in parser.parse_buffer(peer.recv(512)) or []
+                                     if m.get_type() == "HEARTBEAT")
+                    except BlockingIOError:
+                        pass
+                    return len(beats) >= 2
+                assert await _until(heard, ROUTE_TIMEOUT_WALL), beats
+                assert not hub.routes
+                return beats
+            finally:
+                await hub.close()
+
+    beats = asyncio.run(scenario())
+    assert all(b.type == MAV.MAV_TYPE_GCS and b.get_srcSystem() == 255 for b in beats)

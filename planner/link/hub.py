@@ -17,11 +17,13 @@ from typing import Any, Callable, Protocol
 from ..clock import MissionClock
 from .tlog import TlogWriter
 from .transport import Address, Transport, open_transport
-from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV, gcs_heartbeat
+from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV
 
 log = logging.getLogger(__name__)
 TICK_WALL = 0.005   # how often transactions are ticked, wall seconds
-HEARTBEAT_PERIOD = 1.0   # mission seconds between the GCS's own HEARTBEATs (MAVLink: 1 Hz)
+# A ground station's HEARTBEAT, 1 Hz of mission time: ArduPilot's and PX4's
+# GCS (datalink) failsafes watch for it once they have heard the GCS at all.
+HEARTBEAT_PERIOD = 1.0
 
 
 class Transaction(Protocol):
@@ -52,6 +54,12 @@ class _Capture:
         self.buf = bytes(data)
 
 
+def _one_remote_end(transport: Transport) -> bool:
+    """A link that can send before it has heard anyone (not udpin/tcpin)."""
+    endpoint = getattr(transport, "endpoint", None)
+    return endpoint is not None and endpoint.kind not in ("udpin", "tcpin")
+
+
 class Hub:
     def __init__(self, clock: MissionClock, tlog: TlogWriter | None = None,
                  sysid: int = GCS_SYSID, compid: int = GCS_COMPID) -> None:
@@ -65,27 +73,30 @@ class Hub:
         self._subscribers: list[Callable[[Any], None]] = []
         self._active: list[tuple[Transaction, asyncio.Future]] = []
         self._ticker: asyncio.Task | None = None
+        self._beater: asyncio.Task | None = None
         self.sent = 0
         self.received = 0
         self.bad_packets = 0
-        self._next_heartbeat = 0.0
 
     # -- links -------------------------------------------------------------
     async def connect(self, url: str) -> Transport:
         transport = await open_transport(url, self._on_datagram)
         self.transports.append(transport)
         if self._ticker is None:
-            self._ticker = asyncio.get_running_loop().create_task(self._tick_loop())
+            loop = asyncio.get_running_loop()
+            self._ticker = loop.create_task(self._tick_loop())
+            self._beater = loop.create_task(self._heartbeat_loop())
         return transport
 
     async def close(self) -> None:
-        if self._ticker is not None:
-            self._ticker.cancel()
-            try:
-                await self._ticker
-            except asyncio.CancelledError:
-                pass
-            self._ticker = None
+        for task in (self._ticker, self._beater):
+            if task is not None:
+                task.cancel()
+                try:
+                    await task
+                except asyncio.CancelledError:
+                    pass
+        self._ticker = self._beater = None
         for t in self.transports:
             t.close()
         for _, fut in self._active:
@@ -154,21 +165,32 @@ class Hub:
         return True
 
     def broadcast(self, msg) -> int:
-        """Send `msg` once to every peer of every link: the one remote end of
-        a `udpout`, `tcp` or serial link (even before it has said anything,
-        which is how a vehicle that only listens learns where we are), and
-        each vehicle address learned on a `udpin` or `tcpin` link."""
+        """Send `msg` once along every distinct route (vehicles behind one
+        router share one), and down every link to one fixed remote end
+        (`udpout`, `tcp`, serial) that has no route yet: a vehicle or router
+        that only listens learns where the planner is from this; how many
+        datagrams went out."""
+        places = {(id(r.transport), r.address): (r.transport, r.address) for r in self.routes.values()}
+        routed = {id(r.transport) for r in self.routes.values()}
+        for t in self.transports:
+            if id(t) not in routed and _one_remote_end(t):
+                places[(id(t), None)] = (t, None)
+        if not places:
+            return 0
         data = self.pack(msg)
-        count = 0
-        for transport in self.transports:
-            peers = {r.address for r in self.routes.values() if r.transport is transport} or {None}
-            for address in peers:
-                transport.send(data, address)
-                count += 1
-        self.sent += count
+        for transport, address in places.values():
+            transport.send(data, address)
+        self.sent += len(places)
         if self.tlog is not None:
             self.tlog.write(data)
-        return count
+        return len(places)
+
+    async def _heartbeat_loop(self) -> None:
+        beat = MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0,
+                                             MAV.MAV_STATE_ACTIVE, 3)
+        while True:
+            self.broadcast(beat)
+            await self.clock.sleep(HEARTBEAT_PERIOD)
 
     def _send_all(self, sysid: int, messages: list) -> None:
         for m in messages:
@@ -200,9 +222,6 @@ class Hub:
     async def _tick_loop(self) -> None:
         while True:
             await asyncio.sleep(TICK_WALL)
-            if self.clock.now() >= self._next_heartbeat:
-                self._next_heartbeat = self.clock.now() + HEARTBEAT_PERIOD
-                self.broadcast(gcs_heartbeat())
             if not self._active:
                 continue
             now = self.clock.now()
