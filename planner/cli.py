@@ -89,8 +89,23 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--interactive", action="store_true",
                         help="read operator commands on stdin (kill/revive/land NAME, status, quit); "
                              "on by default when stdin is a terminal")
-    parser.add_argument("--quiet", action="store_true", help="do not print the timeline as it happens")
+    parser.add_argument("--quiet", action="store_true",
+                        help="do not print the timeline as it happens")
+    parser.add_argument("--http", type=_port, metavar="PORT",
+                        help="serve the live map on http://HOST:PORT/ (0: any free port, printed)")
+    parser.add_argument("--http-host", default="127.0.0.1", metavar="HOST",
+                        help="address the live map binds to (default 127.0.0.1, this machine only)")
     parser.set_defaults(handler=cmd_run)
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port {value} out of range 0-65535")
+    return value
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -116,7 +131,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         mission=mission, connect=connect, speedup=args.speedup, out_dir=Path(args.out),
         options=RunOptions(fleet_timeout=args.fleet_timeout, max_duration=args.max_duration,
                            tcas=not args.no_tcas, events=events),
-        interactive=args.interactive or sys.stdin.isatty(), quiet=args.quiet)
+        interactive=args.interactive or sys.stdin.isatty(), quiet=args.quiet,
+        http=args.http, http_host=args.http_host)
     return main_run(cfg)
 
 

@@ -18,4 +18,5 @@ if [ ! -f "$STAMP" ] || [ pyproject.toml -nt "$STAMP" ]; then
 else
     echo "bootstrap: .venv is up to date"
 fi
+source "$ROOT/scripts/_browser.sh"   # Debian's chromium for the browser test, when missing
 export PATH="$ROOT/.venv/bin:$PATH"

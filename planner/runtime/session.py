@@ -15,6 +15,8 @@ from ..link.hub import Hub
 from ..link.tlog import TlogWriter
 from ..mission.model import Mission
 from ..report.mapplot import MapData, draw
+from ..web.feed import LiveFeed
+from ..web.server import LiveMapServer
 from .controller import MissionController, OperatorEvent, RunError, RunOptions
 from .timeline import Timeline
 
@@ -28,6 +30,8 @@ class SessionConfig:
     options: RunOptions = field(default_factory=RunOptions)
     interactive: bool = False
     quiet: bool = False
+    http: int | None = None                  # live map port (0: any free one)
+    http_host: str = "127.0.0.1"
 
 
 def parse_event(text: str) -> OperatorEvent:
@@ -103,12 +107,18 @@ async def run_session(cfg: SessionConfig) -> MissionController:
         for url in cfg.connect:
             await hub.connect(url)
         controller = MissionController(cfg.mission, hub, clock, timeline, cfg.options)
+        web = None
+        if cfg.http is not None:
+            web = await LiveMapServer(LiveFeed(controller), cfg.http_host, cfg.http).start()
+            print(f"live map: {web.url}", flush=True)
         prompt = asyncio.get_running_loop().create_task(_prompt(controller)) if cfg.interactive else None
         try:
             await controller.run()
         finally:
             if prompt is not None:
                 prompt.cancel()
+            if web is not None:
+                await web.close()
     finally:
         await hub.close()
         tlog.close()
