@@ -90,7 +90,7 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="read operator commands on stdin (kill/revive/land NAME, status, quit); "
                              "on by default when stdin is a terminal")
     parser.add_argument("--quiet", action="store_true",
-                        help="do not print the timeline as it happens")
+                        help="do not print the timeline and the fleet's progress as they happen")
     parser.add_argument("--http", type=_port, metavar="PORT",
                         help="serve the live map on http://HOST:PORT/ (0: any free port, printed)")
     parser.add_argument("--http-host", default="127.0.0.1", metavar="HOST",

@@ -15,9 +15,8 @@ from ..link.hub import Hub
 from ..link.tlog import TlogWriter
 from ..mission.model import Mission
 from ..report.mapplot import MapData, draw
-from ..web.feed import LiveFeed
-from ..web.server import LiveMapServer
 from .controller import MissionController, OperatorEvent, RunError, RunOptions
+from .terminal import Progress
 from .timeline import Timeline
 
 
@@ -109,14 +108,19 @@ async def run_session(cfg: SessionConfig) -> MissionController:
         controller = MissionController(cfg.mission, hub, clock, timeline, cfg.options)
         web = None
         if cfg.http is not None:
+            from ..web.feed import LiveFeed   # only when asked: keeps the planner's start quick
+            from ..web.server import LiveMapServer
             web = await LiveMapServer(LiveFeed(controller), cfg.http_host, cfg.http).start()
             print(f"live map: {web.url}", flush=True)
+        progress = None if cfg.quiet else Progress(controller).start()
         prompt = asyncio.get_running_loop().create_task(_prompt(controller)) if cfg.interactive else None
         try:
             await controller.run()
         finally:
             if prompt is not None:
                 prompt.cancel()
+            if progress is not None:
+                await progress.stop()
             if web is not None:
                 await web.close()
     finally:
