@@ -95,6 +95,10 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="serve the live map on http://HOST:PORT/ (0: any free port, printed)")
     parser.add_argument("--http-host", default="127.0.0.1", metavar="HOST",
                         help="address the live map binds to (default 127.0.0.1, this machine only)")
+    parser.add_argument("--forward", action="append", default=[], metavar="URL",
+                        help="share the fleet with another ground station: every vehicle's traffic "
+                             "goes to URL (udp:HOST:PORT sends there, like MAVProxy --out) and its "
+                             "replies go to the vehicle they address; may be repeated")
     parser.set_defaults(handler=cmd_run)
 
 
@@ -127,12 +131,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     connect = args.connect or ["udpin:127.0.0.1:14550"]
     for url in connect:
         parse_connection(url)
+    from planner.link.forward import forward_url
+    for url in args.forward:
+        forward_url(url)
     cfg = SessionConfig(
         mission=mission, connect=connect, speedup=args.speedup, out_dir=Path(args.out),
         options=RunOptions(fleet_timeout=args.fleet_timeout, max_duration=args.max_duration,
                            tcas=not args.no_tcas, events=events),
         interactive=args.interactive or sys.stdin.isatty(), quiet=args.quiet,
-        http=args.http, http_host=args.http_host)
+        http=args.http, http_host=args.http_host, forward=args.forward)
     return main_run(cfg)
 
 

@@ -141,15 +141,35 @@ class Hub:
 
     def send(self, sysid: int, msg) -> bool:
         """Send `msg` to vehicle `sysid` along its learned route."""
+        if sysid not in self.routes:
+            return False
+        return self.send_raw(sysid, self.pack(msg))
+
+    def send_raw(self, sysid: int, data: bytes) -> bool:
+        """Send a packed frame (ours, or one relayed from a forwarded
+        ground station) to vehicle `sysid` along its learned route."""
         route = self.routes.get(sysid)
         if route is None:
             return False
-        data = self.pack(msg)
         route.transport.send(data, route.address)
         self.sent += 1
         if self.tlog is not None:
             self.tlog.write(data)
         return True
+
+    def broadcast_raw(self, data: bytes) -> int:
+        """Send a frame with no target (or target 0) once along every
+        distinct vehicle route, as MAVLink routing forwards broadcasts."""
+        seen: set[tuple[int, Address | None]] = set()
+        for route in self.routes.values():
+            key = (id(route.transport), route.address)
+            if key not in seen:
+                seen.add(key)
+                route.transport.send(data, route.address)
+        if seen and self.tlog is not None:
+            self.tlog.write(data)
+        self.sent += len(seen)
+        return len(seen)
 
     def _send_all(self, sysid: int, messages: list) -> None:
         for m in messages:

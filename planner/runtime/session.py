@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..clock import MissionClock
 from ..errors import MavcoopError
+from ..link.forward import Forwarder
 from ..link.hub import Hub
 from ..link.tlog import TlogWriter
 from ..mission.model import Mission
@@ -31,6 +32,7 @@ class SessionConfig:
     quiet: bool = False
     http: int | None = None                  # live map port (0: any free one)
     http_host: str = "127.0.0.1"
+    forward: list[str] = field(default_factory=list)   # --forward connection strings
 
 
 def parse_event(text: str) -> OperatorEvent:
@@ -102,9 +104,12 @@ async def run_session(cfg: SessionConfig) -> MissionController:
     tlog = TlogWriter(cfg.out_dir / f"{cfg.mission.name}.tlog", clock.unix)
     timeline = Timeline(echo=None if cfg.quiet else sys.stdout)
     hub = Hub(clock, tlog)
+    forwarders: list[Forwarder] = []
     try:
         for url in cfg.connect:
             await hub.connect(url)
+        for url in cfg.forward:
+            forwarders.append(await Forwarder(hub, url).open())
         controller = MissionController(cfg.mission, hub, clock, timeline, cfg.options)
         web = None
         if cfg.http is not None:
@@ -124,6 +129,8 @@ async def run_session(cfg: SessionConfig) -> MissionController:
             if web is not None:
                 await web.close()
     finally:
+        for f in forwarders:
+            f.close()
         await hub.close()
         tlog.close()
     return controller
