@@ -82,3 +82,15 @@ def need(module: str):
         if os.environ.get("MAVCOOP_STRICT") == "1":
             raise
         pytest.skip(f"{module} is not installed (scripts/test installs it)", allow_module_level=True)
+
+
+def tolerant_copy(mission_file: Path, folder: Path) -> Path:
+    """The mission with a 30 s heartbeat timeout instead of its 5 s: at 20x a
+    loaded machine can stall a process for the 0.25 s wall that 5 s are. For
+    tests about something else than telling link loss (that is
+    tests/test_link_loss_and_console.py's), so they do not fail under load."""
+    text = mission_file.read_text()
+    assert text.count('heartbeat_timeout="5"') == 1
+    copy = folder / mission_file.name
+    copy.write_text(text.replace('heartbeat_timeout="5"', 'heartbeat_timeout="30"'))
+    return copy

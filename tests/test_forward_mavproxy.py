@@ -19,7 +19,7 @@ from pymavlink import mavutil
 
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port, need, start_fleet
+from .support import ROOT, free_udp_port, need, start_fleet, tolerant_copy
 
 pexpect = need("pexpect")
 need("MAVProxy")
@@ -79,10 +79,10 @@ def _uploaded(tlog, sysid: int) -> list:
 
 
 def test_mavproxy_watches_and_asks_the_fleet_through_forward(processes, tmp_path):
-    # the paper's scenario with fine lanes: the run lasts until the test stops it
-    text = (ROOT / "missions" / "paper.xml").read_text()
+    # the paper's scenario with finer lanes: the run lasts until the test stops it
+    mission_file = tolerant_copy(ROOT / "missions" / "paper.xml", tmp_path)
+    text = mission_file.read_text()
     assert text.count('spacing="80"') == 2
-    mission_file = tmp_path / "paper.xml"
     mission_file.write_text(text.replace('spacing="80"', 'spacing="40"'))
     mission = load_mission(mission_file)
     port, watch = free_udp_port(), free_udp_port()

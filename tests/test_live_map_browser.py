@@ -27,13 +27,13 @@ from pymavlink import mavutil
 
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, Processes, free_udp_port, need, start_fleet
+from .support import ROOT, Processes, free_udp_port, need, start_fleet, tolerant_copy
 
 CHROMIUM = os.environ.get("MAVCOOP_CHROMIUM", "/usr/bin/chromium")   # Debian's
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-SPEEDUP = 20
-WAIT_MS = 90_000   # generous: the whole scenario takes ~15 s wall at 20x on an idle machine
+SPEEDUP = 10       # the planner's protocol timeouts are mission seconds: 20x leaves a loaded machine too little
+WAIT_MS = 90_000   # generous: the part watched takes ~15 s wall at 10x on an idle machine
 
 sync_api = need("playwright.sync_api")
 if not os.access(CHROMIUM, os.X_OK):
@@ -50,8 +50,8 @@ if not os.access(CHROMIUM, os.X_OK):
 class Planner:
     """`python -m planner run --http 0` with its output read as it comes."""
 
-    def __init__(self, processes: Processes, port: int, out: Path) -> None:
-        self.proc = processes.start("-m", "planner", "run", "missions/paper.xml", "--connect",
+    def __init__(self, processes: Processes, mission_file: Path, port: int, out: Path) -> None:
+        self.proc = processes.start("-m", "planner", "run", str(mission_file), "--connect",
                                     f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP), "--out",
                                     str(out), "--max-duration", "1500", "--http", "0",
                                     stdin=subprocess.DEVNULL)
@@ -98,10 +98,11 @@ def _tlog_kill_on_the_wire(tlog: Path, sysid: int) -> tuple[list, list, list]:
 
 
 def test_kill_from_the_page_kills_the_aircraft_and_the_page_shows_the_takeover(processes, tmp_path):
-    mission = load_mission(ROOT / "missions" / "paper.xml")
+    mission_file = tolerant_copy(ROOT / "missions" / "paper.xml", tmp_path)
+    mission = load_mission(mission_file)
     port = free_udp_port()
     start_fleet(processes, mission, port, SPEEDUP)
-    planner = Planner(processes, port, tmp_path)
+    planner = Planner(processes, mission_file, port, tmp_path)
     url = planner.wait_url()
     assert url.startswith("http://127.0.0.1:"), url   # loopback unless told otherwise
 
@@ -160,12 +161,13 @@ def test_kill_from_the_page_kills_the_aircraft_and_the_page_shows_the_takeover(p
                 shutil.copy(shot, keep / "live-map.png")
             assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
             assert not outside, f"the page asked for outside resources: {outside}"
+        except (AssertionError, sync_api.Error) as exc:
+            raise AssertionError(f"{exc}\n--- the planner's output ---\n{planner.output[-4000:]}") from None
         finally:
             browser.close()
 
-    planner.proc.wait(timeout=240)
+    processes.stop_all()   # SIGINT: the planner closes its .tlog (the run's end is test_paper_scenario's)
     out = planner.output
-    assert planner.proc.returncode == 0, out[-3000:]
     assert "Traceback" not in out
     # the click went through the console's code path ...
     assert re.search(rf"operator\s+{victim}\s+Kill AC: MAV_CMD_INJECT_FAILURE", out), out[-3000:]
