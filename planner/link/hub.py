@@ -154,10 +154,16 @@ class Hub:
 
     def send(self, sysid: int, msg) -> bool:
         """Send `msg` to vehicle `sysid` along its learned route."""
+        if sysid not in self.routes:
+            return False
+        return self.send_raw(sysid, self.pack(msg))
+
+    def send_raw(self, sysid: int, data: bytes) -> bool:
+        """Send a packed frame (ours, or one relayed from a forwarded
+        ground station) to vehicle `sysid` along its learned route."""
         route = self.routes.get(sysid)
         if route is None:
             return False
-        data = self.pack(msg)
         route.transport.send(data, route.address)
         self.sent += 1
         if self.tlog is not None:
@@ -165,23 +171,25 @@ class Hub:
         return True
 
     def broadcast(self, msg) -> int:
-        """Send `msg` once along every distinct route (vehicles behind one
-        router share one), and down every link to one fixed remote end
-        (`udpout`, `tcp`, serial) that has no route yet: a vehicle or router
-        that only listens learns where the planner is from this; how many
-        datagrams went out."""
+        """Send `msg` once along every distinct route; see broadcast_raw."""
+        return self.broadcast_raw(self.pack(msg))
+
+    def broadcast_raw(self, data: bytes) -> int:
+        """Send a frame with no target (or target 0) once along every
+        distinct route (vehicles behind one router share one), as MAVLink
+        routing forwards broadcasts, and down every link to one fixed remote
+        end (`udpout`, `tcp`, serial) that has no route yet: a vehicle or
+        router that only listens learns where the planner is from this.
+        Returns how many datagrams went out."""
         places = {(id(r.transport), r.address): (r.transport, r.address) for r in self.routes.values()}
         routed = {id(r.transport) for r in self.routes.values()}
         for t in self.transports:
             if id(t) not in routed and _one_remote_end(t):
                 places[(id(t), None)] = (t, None)
-        if not places:
-            return 0
-        data = self.pack(msg)
         for transport, address in places.values():
             transport.send(data, address)
         self.sent += len(places)
-        if self.tlog is not None:
+        if places and self.tlog is not None:
             self.tlog.write(data)
         return len(places)
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from ..clock import MissionClock
 from ..errors import MavcoopError
 from ..formats.export import MissionExporter
+from ..link.forward import Forwarder
 from ..link.hub import Hub
 from ..link.mission_client import TransferOutcome
 from ..link.tlog import TlogWriter
@@ -24,6 +25,7 @@ from ..report.replay import read_log
 from .controller import MissionController, OperatorEvent, RunError, RunOptions
 from .missions import PlannedMission
 from .state import Aircraft
+from .terminal import Progress
 from .timeline import Event, Timeline
 
 
@@ -36,6 +38,9 @@ class SessionConfig:
     options: RunOptions = field(default_factory=RunOptions)
     interactive: bool = False
     quiet: bool = False
+    http: int | None = None                  # live map port (0: any free one)
+    http_host: str = "127.0.0.1"
+    forward: list[str] = field(default_factory=list)   # --forward connection strings
 
 
 def parse_event(text: str) -> OperatorEvent:
@@ -163,19 +168,35 @@ async def run_session(cfg: SessionConfig) -> MissionController:
 
     timeline.listeners.append(to_journal)
     hub = Hub(clock, tlog)
+    forwarders: list[Forwarder] = []
     try:
         for url in cfg.connect:
             await hub.connect(url)
         controller = ExportingController(cfg.mission, hub, clock, timeline, cfg.options)
         controller.exporter = MissionExporter(cfg.mission, cfg.out_dir)
+        for url in cfg.forward:
+            forwarders.append(await Forwarder(hub, url).open())
+        web = None
+        if cfg.http is not None:
+            from ..web.feed import LiveFeed   # only when asked: keeps the planner's start quick
+            from ..web.server import LiveMapServer
+            web = await LiveMapServer(LiveFeed(controller), cfg.http_host, cfg.http).start()
+            print(f"live map: {web.url}", flush=True)
+        progress = None if cfg.quiet else Progress(controller).start()
         prompt = asyncio.get_running_loop().create_task(_prompt(controller)) if cfg.interactive else None
         try:
             await controller.run()
         finally:
             if prompt is not None:
                 prompt.cancel()
+            if progress is not None:
+                await progress.stop()
+            if web is not None:
+                await web.close()
             _journal_end(journal, controller)
     finally:
+        for f in forwarders:
+            f.close()
         await hub.close()
         tlog.close()
     return controller
