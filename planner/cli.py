@@ -90,6 +90,10 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="read operator commands on stdin (kill/revive/land NAME, status, quit); "
                              "on by default when stdin is a terminal")
     parser.add_argument("--quiet", action="store_true", help="do not print the timeline as it happens")
+    parser.add_argument("--signing-key", metavar="KEYFILE",
+                        help="MAVLink 2 signing: sign everything sent and ignore vehicles' messages "
+                             "not signed with this key (file: one passphrase line, as MAVProxy's "
+                             "'signing setup PASSPHRASE')")
     parser.set_defaults(handler=cmd_run)
 
 
@@ -108,7 +112,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             names = ", ".join(a.name for a in mission.aircraft)
             raise MavcoopError(f"--event: no aircraft {ev.aircraft!r} in {args.file} "
                                f"(aircraft: {names})") from None
+    from planner.link.signing import load_key
     from planner.link.transport import parse_connection
+    signing_key = load_key(args.signing_key) if args.signing_key else None
     connect = args.connect or ["udpin:127.0.0.1:14550"]
     for url in connect:
         parse_connection(url)
@@ -116,7 +122,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         mission=mission, connect=connect, speedup=args.speedup, out_dir=Path(args.out),
         options=RunOptions(fleet_timeout=args.fleet_timeout, max_duration=args.max_duration,
                            tcas=not args.no_tcas, events=events),
-        interactive=args.interactive or sys.stdin.isatty(), quiet=args.quiet)
+        interactive=args.interactive or sys.stdin.isatty(), quiet=args.quiet,
+        signing_key=signing_key)
     return main_run(cfg)
 
 

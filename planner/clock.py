@@ -27,6 +27,11 @@ class MissionClock:
         so a log replayed later shows mission time, not wall time."""
         return self._unix0 + self.now()
 
+    def unix_wall(self) -> float:
+        """Real Unix time, advancing at wall speed whatever the speedup: MAVLink
+        signing timestamps must mean real time to every peer."""
+        return self._unix0 + (time.monotonic() - self._wall0)
+
     def to_wall(self, mission_seconds: float) -> float:
         return mission_seconds / self.speedup
 

@@ -13,6 +13,7 @@ from .clock import SimClock
 from .fleet import Fault, Fleet, run
 from .geo import Geo
 from .mavlink.endpoint import Link, send_all
+from .mavlink.signing import VehicleSigning, read_key_file
 
 AUTOPILOTS = ("ardupilot", "px4")
 KINDS = {"fixedwing": "fixedwing", "plane": "fixedwing", "multirotor": "multirotor", "copter": "multirotor",
@@ -98,6 +99,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--fault", action="append", default=[], help="TIME:SYSID:battery|battery-clear|link[:S]|link-clear")
     ap.add_argument("--wind", default=None, metavar="SPEED,DIR",
                     help="constant wind: m/s, degrees it blows FROM (e.g. 8,270 = westerly)")
+    ap.add_argument("--signing-key", metavar="KEYFILE",
+                    help="MAVLink 2 signing: require signed messages (one passphrase line, as "
+                         "MAVProxy's 'signing setup PASSPHRASE') and sign everything sent")
     ns = ap.parse_args(argv)
     if not ns.vehicles:
         ap.error("no vehicles: use --vehicle fixedwing|multirotor or --fixedwing N / --multirotor N")
@@ -122,6 +126,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         ns.vehicles = [k if ":" in k else f"{k}:{ns.autopilot}" for k in ns.vehicles]
         ns.vehicles = [k.removesuffix(":ardupilot") for k in ns.vehicles]
         ns.wind_t = _wind(ns.wind)
+        ns.secret = read_key_file(ns.signing_key) if ns.signing_key else None
     except ValueError as e:
         ap.error(str(e))
     return ns
@@ -159,15 +164,18 @@ async def _amain(ns: argparse.Namespace) -> int:
             if out:
                 send_all(links[v.sysid], out)
 
+        signing = VehicleSigning(ns.secret, clock.unix_wall) if ns.secret else None
         lst = []
         for name, d in dests:
             _, proto = await loop.create_datagram_endpoint(
-                lambda name=name, d=d: Link(name, v.sysid, d, on_message, clock.wall), local_addr=(ns.bind, 0))
+                lambda name=name, d=d: Link(name, v.sysid, d, on_message, clock.wall, signing),
+                local_addr=(ns.bind, 0))
             lst.append(proto)
         links[v.sysid] = lst
         fam = getattr(v, "autopilot_family", "ardupilot")
         print(f"sitl: sysid={v.sysid} type={v.kind} " + " ".join(l.describe() for l in lst)
-              + (f" autopilot={fam}" if fam != "ardupilot" else ""), flush=True)
+              + (f" autopilot={fam}" if fam != "ardupilot" else "")
+              + (" signing=on" if signing else ""), flush=True)
     try:
         await run(fleet, links, clock, stop)
     finally:

@@ -25,6 +25,10 @@ class SimClock:
         """Wall seconds (monotonic) since the clock started; for peer expiry and pacing."""
         return self._wall() - self._wall0
 
+    def unix_wall(self) -> float:
+        """Real Unix time at wall speed (MAVLink signing timestamps mean real time)."""
+        return self._unix0 + self.wall()
+
     def now(self) -> float:
         """Sim seconds since start."""
         return self.wall() * self.speedup

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
 from ..clock import MissionClock
+from .signing import Signing
 from .tlog import TlogWriter
 from .transport import Address, Transport, open_transport
 from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV
@@ -53,9 +54,11 @@ class _Capture:
 
 class Hub:
     def __init__(self, clock: MissionClock, tlog: TlogWriter | None = None,
-                 sysid: int = GCS_SYSID, compid: int = GCS_COMPID) -> None:
+                 sysid: int = GCS_SYSID, compid: int = GCS_COMPID,
+                 signing: Signing | None = None) -> None:
         self.clock = clock
         self.tlog = tlog
+        self.signing = signing   # when set: sign everything, drop what is not signed by the key
         self._sink = _Capture()
         self.encoder = MAV.MAVLink(self._sink, srcSystem=sysid, srcComponent=compid)
         self.transports: list[Transport] = []
@@ -67,6 +70,7 @@ class Hub:
         self.sent = 0
         self.received = 0
         self.bad_packets = 0
+        self.unauthenticated = 0   # frames dropped by signing (unsigned, wrong key, replayed)
 
     # -- links -------------------------------------------------------------
     async def connect(self, url: str) -> Transport:
@@ -115,6 +119,9 @@ class Hub:
             if msg.get_type() == "BAD_DATA":
                 self.bad_packets += 1
                 continue
+            if self.signing is not None and not self.signing.accept(msg):
+                self.unauthenticated += 1   # before routes, tlog and subscribers: as if never heard
+                continue
             self.received += 1
             if self.tlog is not None:
                 self.tlog.write(msg.get_msgbuf())
@@ -136,6 +143,8 @@ class Hub:
 
     # -- send --------------------------------------------------------------
     def pack(self, msg) -> bytes:
+        if self.signing is not None:
+            self.signing.prepare(self.encoder)
         self.encoder.send(msg)
         return self._sink.buf
 

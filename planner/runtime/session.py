@@ -12,6 +12,7 @@ from pathlib import Path
 from ..clock import MissionClock
 from ..errors import MavcoopError
 from ..link.hub import Hub
+from ..link.signing import Signing, SigningKey
 from ..link.tlog import TlogWriter
 from ..mission.model import Mission
 from ..report.mapplot import MapData, draw
@@ -28,6 +29,7 @@ class SessionConfig:
     options: RunOptions = field(default_factory=RunOptions)
     interactive: bool = False
     quiet: bool = False
+    signing_key: SigningKey | None = None   # MAVLink 2 signing: sign all, accept only signed
 
 
 def parse_event(text: str) -> OperatorEvent:
@@ -98,7 +100,8 @@ async def run_session(cfg: SessionConfig) -> MissionController:
     cfg.out_dir.mkdir(parents=True, exist_ok=True)
     tlog = TlogWriter(cfg.out_dir / f"{cfg.mission.name}.tlog", clock.unix)
     timeline = Timeline(echo=None if cfg.quiet else sys.stdout)
-    hub = Hub(clock, tlog)
+    signing = Signing(cfg.signing_key, clock.unix_wall) if cfg.signing_key is not None else None
+    hub = Hub(clock, tlog, signing=signing)
     try:
         for url in cfg.connect:
             await hub.connect(url)

@@ -8,13 +8,17 @@ from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from .signing import VehicleSigning
+
 PEER_TTL_WALL = 10.0   # wall seconds a silent peer stays subscribed
 
 
 class Link(asyncio.DatagramProtocol):
     def __init__(self, name: str, sysid: int, dest: tuple[str, int] | None,
-                 on_message: Callable[[object, "Link"], None], wall: Callable[[], float]) -> None:
+                 on_message: Callable[[object, "Link"], None], wall: Callable[[], float],
+                 signing: VehicleSigning | None = None) -> None:
         self.name, self.sysid, self.dest = name, sysid, dest
+        self.signing = signing     # shared by the vehicle's links: one stream table
         self.on_message = on_message
         self.wall = wall
         self.mav = mav.MAVLink(None, srcSystem=sysid, srcComponent=1)
@@ -37,6 +41,8 @@ class Link(asyncio.DatagramProtocol):
         except Exception:
             return
         valid = [m for m in msgs if m.get_type() != "BAD_DATA"]
+        if self.signing is not None:   # unsigned, forged or replayed: as if never heard, peer not learned
+            valid = [m for m in valid if self.signing.allows(m)]
         if not valid:
             return
         entry[1] = self.wall()
@@ -62,6 +68,8 @@ class Link(asyncio.DatagramProtocol):
             return
         tg = self.targets()
         for m in msgs:
+            if self.signing is not None:
+                self.signing.sign_next(self.mav)
             buf = m.pack(self.mav)
             self.mav.seq = (self.mav.seq + 1) % 256
             for t in tg:
@@ -78,7 +86,7 @@ class Link(asyncio.DatagramProtocol):
 def send_all(links: list[Link], msgs: list) -> None:
     """Send msgs on every link of one vehicle, packing each message once.
 
-    The links of a vehicle share one header (sysid, compid 1, MAVLink 2, unsigned),
+    The links of a vehicle share one header (sysid, compid 1, MAVLink 2, signed or not),
     so the same bytes go to every link and peer; the sequence number is the first
     link's and counts per vehicle, not per link (MAVLink allows this; a receiver
     sees no gaps on any link because every message goes to all of them)."""
@@ -87,8 +95,10 @@ def send_all(links: list[Link], msgs: list) -> None:
     sinks = [(ln.transport.sendto, t) for ln in links if ln.transport is not None for t in ln.targets()]
     if not sinks:
         return
-    packer = links[0].mav
+    packer, signing = links[0].mav, links[0].signing
     for m in msgs:
+        if signing is not None:
+            signing.sign_next(packer)
         buf = m.pack(packer)
         packer.seq = (packer.seq + 1) % 256
         for sendto, t in sinks:
