@@ -199,6 +199,17 @@ BROKEN_EXPECTED: dict[str, list[tuple[int, str]]] = {
     "bad_reserve.xml": [(14, "aircraft 'red': endurance=0 must be > 0 s"),
                         (14, "aircraft 'red': reserve=1.5 must be a fraction of the battery in [0, 1)")],
     "objective_typo.xml": [(4, "'minmax' is not an element of the set {'minisum', 'minimax'}")],
+    # hostile or damaged files: cut short, nested deep, numbers too big, things to fetch
+    "truncated_mid_element.xml": [(12, "malformed XML: Couldn't find end of Start Tag aircraft")],
+    "truncated_unclosed.xml": [(11, "malformed XML: Premature end of data in tag mission")],
+    "truncated_utf8.xml": [(4, "not UTF-8 text (byte 0xC3")],
+    "deeply_nested.xml": [(259, "malformed XML: Excessive depth in document: 256")],
+    "huge_number.xml": [(8, "waypoint 'S1': x='1e400' is not a finite number")],
+    "huge_integer.xml": [(13, "'99999999999999999999999999' is not a valid value")],
+    "dtd_network.xml": [(2, "DOCTYPE declarations are not allowed")],
+    "parameter_entity.xml": [(2, "DOCTYPE declarations are not allowed")],
+    "xinclude.xml": [(11, "Element '{http://www.w3.org/2001/XInclude}include': This element is not expected")],
+    "utf16.xml": [(1, "not UTF-8 text (byte 0xFF at offset 0)")],
 }
 
 

@@ -127,7 +127,10 @@ def parse_mission(data: bytes, source: str = "<string>") -> Mission:
         raise MissionFileError(_syntax_problems(exc, parser, source)) from None
 
     schema = _schema()
-    schema_ok = schema.validate(root.getroottree())
+    try:
+        schema_ok = schema.validate(root.getroottree())
+    except etree.XMLSchemaValidateError as exc:   # e.g. an unexpanded entity reference in the tree
+        raise MissionFileError([Problem(source, 0, f"cannot be checked against the schema: {exc}")]) from None
     problems = _schema_problems(schema.error_log, source) if not schema_ok else []
 
     builder = _Builder(source)

@@ -1,0 +1,10 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<mission name="minimal">
+  <home lat="43.46223" lon="1.27289" alt="185"/>
+  <waypoints>
+    <waypoint name="HOME" x="0" y="0" alt="0"/>
+    <waypoint name="STDBY1" x="-200" y="120" alt="80"/>
+    <waypoint name="STDBY2" x="200" y="120" alt="80"/>
+    <waypoint name="S1" x="-320" y="300" alt="80"/>
+    <waypoint name="S2" x="0" y="700" alt="80"/>
+  </waypoints>
