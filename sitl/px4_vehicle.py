@@ -51,7 +51,7 @@ from .autopilot.modes import CopterMode, PlaneMode
 from .mavlink import telemetry as T
 from .mavlink.commands import (ACCEPTED, ARM_DISARM, DENIED, DO_CHANGE_ALTITUDE, DO_LAND_START, DO_REPOSITION,
                                DO_SET_MISSION_CURRENT, DO_SET_MODE, MISSION_START, NAV_LAND, NAV_LOITER_UNLIM, NAV_RTL,
-                               NAV_TAKEOFF, TEMP_REJECTED, UNSUPPORTED, Cmd, CommandHandler)
+                               NAV_TAKEOFF, TEMP_REJECTED, UNSUPPORTED, Cmd, CommandHandler, whole)
 from .mavlink.messages import ACTIVE, CRITICAL, MAV_TYPE_FIXED_WING, MAV_TYPE_QUADROTOR, STANDBY
 from .mavlink.px4_mission import INT32_MAX, Px4MissionServer
 from .mavlink.px4_params import Px4ParamServer, Px4ParamStore
@@ -352,13 +352,13 @@ class Px4CommandHandler(CommandHandler):
                 return ACCEPTED if ok else TEMP_REJECTED
             return ACCEPTED if ap.disarm(force) else TEMP_REJECTED
         if cmd == DO_SET_MODE:
-            if int(p1) & 1:
-                mode = X.normalise(int(p2), int(p3))
+            if whole(p1) & 1:
+                mode = X.normalise(whole(p2), whole(p3))
                 if mode[0] == X.AUTO and mode[1] not in X.SUB_NAMES:
                     ap._text("Unsupported auto mode", X.SEV_CRITICAL)
                     return TEMP_REJECTED
             else:
-                mode = X.from_base_mode(int(p1))
+                mode = X.from_base_mode(whole(p1))
                 if mode is None:
                     return ACCEPTED                        # nothing asked: TRANSITION_NOT_CHANGED
             return ACCEPTED if v.set_px4_mode(mode, now) else TEMP_REJECTED

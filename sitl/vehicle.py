@@ -5,6 +5,7 @@ fleet owns physics (vectorised across vehicles) and the sockets.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
@@ -14,7 +15,7 @@ from .autopilot import failsafe
 from .autopilot.modes import CopterMode, PlaneMode
 from .geo import Geo
 from .mavlink import messages, telemetry as T
-from .mavlink.commands import CommandHandler
+from .mavlink.commands import CommandHandler, on_earth
 from .mavlink.mission_server import MissionServer
 from .mavlink.params import COPTER_DEFAULTS, PLANE_DEFAULTS, ParamServer, ParamStore
 from .mission_item import frame_alt_to_rel
@@ -122,8 +123,10 @@ class Vehicle:
             if ap.mode != guided:
                 return []
             rel = frame_alt_to_rel(m.coordinate_frame, m.alt, ap.home_amsl)
-            if rel is None:
+            if rel is None or not (math.isfinite(rel) or m.type_mask & 4):
                 return []
+            if not m.type_mask & 3 == 3 and not on_earth(m.lat_int * 1e-7, m.lon_int * 1e-7):
+                return []                 # ArduPilot's check_latlng
             g = ap.guided or ap.hold
             if m.type_mask & 3 == 3:      # position ignored: altitude only
                 x, y = g[0], g[1]

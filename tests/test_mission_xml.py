@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -315,6 +316,21 @@ def test_cli_validate_broken(name):
     for line, fragment in BROKEN_EXPECTED[name]:
         assert any(l.startswith(f"{rel}:{line}: ") and fragment in l
                    for l in r.stderr.splitlines()), r.stderr
+
+
+def test_cli_refuses_the_whole_corpus_in_one_run():
+    """Every broken file through the real command line: exit 2, no traceback,
+    every stderr line FILE:LINE: message, every file reported."""
+    rels = [f"tests/data/broken/{name}" for name in sorted(BROKEN_EXPECTED)]
+    r = run_cli("validate", *rels)
+    assert r.returncode == 2 and r.stdout == "" and "Traceback" not in r.stderr
+    located = re.compile(r"^(tests/data/broken/[a-z0-9_]+\.xml):(\d+): \S")
+    seen = set()
+    for line in r.stderr.splitlines():
+        m = located.match(line)
+        assert m, line
+        seen.add(m.group(1))
+    assert seen == set(rels)
 
 
 def test_cli_bad_invocations_exit_2_without_traceback(tmp_path):

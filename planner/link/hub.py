@@ -116,7 +116,9 @@ class Hub:
             return
         now = self.clock.now()
         for msg in messages:
-            if msg.get_type() == "BAD_DATA":
+            if msg.get_type() == "BAD_DATA" or isinstance(msg, MAV.MAVLink_unknown):
+                # an id this dialect lacks has no CRC_EXTRA, so pymavlink hands it up
+                # unchecked: garbage could claim any sysid (the C library drops it)
                 self.bad_packets += 1
                 continue
             if self.signing is not None and not self.signing.accept(msg):

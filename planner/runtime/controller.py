@@ -20,7 +20,7 @@ from ..link.command_client import CommandOutcome, CommandTransaction
 from ..link.hub import Hub
 from ..link.mission_client import MissionUpload, TransferOutcome
 from ..link.telemetry import FleetTelemetry, VehicleState
-from ..link.wire import AUTOPILOT_COMPID, MAV
+from ..link.wire import AUTOPILOT_COMPID, MAV, enum_name
 from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, TaskStatus
 from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, route_timing
@@ -427,8 +427,8 @@ class MissionController:
         elif kind in ("EXTENDED_SYS_STATE", "HEARTBEAT"):
             flying = (v.landed_state, v.armed)
             if ac.launched and self._flying.get(ac.name, flying) != flying:
-                landed = MAV.enums["MAV_LANDED_STATE"][v.landed_state].name.removeprefix(
-                    "MAV_LANDED_STATE_")
+                landed = enum_name("MAV_LANDED_STATE", v.landed_state).removeprefix(
+                    "MAV_LANDED_STATE_")    # a value this dialect lacks stays a number
                 self.timeline.add(self.now(), "vehicle", ac.name,
                                   f"{landed.lower().replace('_', ' ')}, "
                                   f"{'armed' if v.armed else 'disarmed'}")

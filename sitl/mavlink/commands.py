@@ -26,6 +26,26 @@ FAILURE_UNIT_BATTERY, FAILURE_UNIT_MAVLINK = 100, 105
 FAILURE_OK, FAILURE_OFF = 0, 1
 
 
+class NotANumber(ValueError):
+    """A parameter the command needs as a number is NaN: the command is DENIED."""
+
+
+def number(x: float) -> float:
+    if math.isnan(x):
+        raise NotANumber
+    return x
+
+
+def whole(x: float) -> int:
+    """A parameter the autopilot casts to an integer (mode, seq, message id)."""
+    return int(number(x))
+
+
+def on_earth(lat: float | None, lon: float | None) -> bool:
+    """ArduPilot's check_latlng: a position the vehicle could fly to."""
+    return lat is None or (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0)
+
+
 @dataclass
 class Cmd:
     """COMMAND_LONG and COMMAND_INT in one shape; lat/lon in degrees (None if absent)."""
@@ -51,6 +71,10 @@ class Cmd:
     def key(self) -> tuple:
         return (self.command, self.p, self.lat, self.lon, self.alt)
 
+    def sane(self) -> bool:
+        """No infinities (NaN may mean "unset", infinity never does) and a position on Earth."""
+        return not any(math.isinf(q) for q in (*self.p, self.alt)) and on_earth(self.lat, self.lon)
+
 
 class CommandHandler:
     def __init__(self, vehicle) -> None:
@@ -69,7 +93,10 @@ class CommandHandler:
         if c.confirmation > 0 and last is not None and last[0] == c.key():
             result = last[1]                      # duplicate resend: ACK again, do not re-execute
         else:
-            result = self.execute(c, now, extra)
+            try:
+                result = self.execute(c, now, extra) if c.sane() else DENIED
+            except NotANumber:
+                result, extra = DENIED, []
             self._last[src] = (c.key(), result)
         ack = mav.MAVLink_command_ack_message(c.command, result, 0, 0, src[0], src[1])
         return [ack] + extra
@@ -87,11 +114,11 @@ class CommandHandler:
                 return ACCEPTED if ok else DENIED
             return ACCEPTED if ap.disarm(force) else DENIED
         if cmd == DO_SET_MODE:
-            return ACCEPTED if ap.set_mode(int(p2)) else DENIED
+            return ACCEPTED if ap.set_mode(whole(p2)) else DENIED
         if cmd == NAV_TAKEOFF:
             if plane:
-                return ACCEPTED if ap.takeoff(c.alt) else DENIED
-            return ACCEPTED if ap.takeoff(c.alt) else FAILED
+                return ACCEPTED if ap.takeoff(number(c.alt)) else DENIED
+            return ACCEPTED if ap.takeoff(number(c.alt)) else FAILED
         if cmd == NAV_LOITER_UNLIM:
             return ACCEPTED if ap.set_mode(PlaneMode.LOITER if plane else CopterMode.LOITER) else FAILED
         if cmd == NAV_RTL:
@@ -108,16 +135,16 @@ class CommandHandler:
             if not plane and not ap.armed:
                 return FAILED
             if p1 >= 1:
-                ap.current = int(p1)
+                ap.current = whole(p1)
             return ACCEPTED if ap.set_mode(PlaneMode.AUTO if plane else CopterMode.AUTO) else FAILED
         if cmd == DO_SET_MISSION_CURRENT:
             # GCS_MAVLINK::handle_command_do_set_mission_current: p2 = 1 resets the mission's
             # jump counters; a bad seq is FAILED; success volunteers MISSION_CURRENT
-            return ACCEPTED if ap.set_current(int(p1), reset=int(p2) == 1) else FAILED
+            return ACCEPTED if ap.set_current(whole(p1), reset=p2 == 1) else FAILED
         if cmd == DO_CHANGE_ALTITUDE:
             if not plane:
                 return UNSUPPORTED          # ArduCopter has no handler for it
-            rel = frame_alt_to_rel(int(p2), p1, ap.home_amsl)
+            rel = frame_alt_to_rel(whole(p2), number(p1), ap.home_amsl)
             if rel is None:
                 return DENIED
             ap.change_altitude(rel)
@@ -139,9 +166,9 @@ class CommandHandler:
             ap.events.append(("home",))
             return ACCEPTED
         if cmd == SET_MESSAGE_INTERVAL:
-            return ACCEPTED if v.telemetry.set_interval(int(p1), p2, now) else DENIED
+            return ACCEPTED if v.telemetry.set_interval(whole(p1), number(p2), now) else DENIED
         if cmd == REQUEST_MESSAGE:
-            msg = v.build(int(p1), now)
+            msg = v.build(whole(p1), now)
             if msg is None:
                 return DENIED
             extra.append(msg)
@@ -153,14 +180,14 @@ class CommandHandler:
             extra.append(v.build(T.HOME_POSITION, now))
             return ACCEPTED
         if cmd == INJECT_FAILURE:
-            return self._inject(int(p1), int(p2), p4, now)
+            return self._inject(whole(p1), whole(p2), p4, now)
         return UNSUPPORTED
 
     def _reposition(self, c: Cmd) -> int:
         """DO_REPOSITION (COMMAND_INT): GUIDED goto; outside GUIDED only with the change-mode flag."""
         v, ap = self.v, self.v.ap
         guided = PlaneMode.GUIDED if v.is_plane else CopterMode.GUIDED
-        if ap.mode != guided and not (int(c.p[1]) & 1):
+        if ap.mode != guided and not (whole(c.p[1]) & 1):
             return DENIED
         if c.lat is None:
             return FAILED

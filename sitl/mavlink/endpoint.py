@@ -40,7 +40,8 @@ class Link(asyncio.DatagramProtocol):
             msgs = entry[0].parse_buffer(data) or []
         except Exception:
             return
-        valid = [m for m in msgs if m.get_type() != "BAD_DATA"]
+        # unknown ids come up CRC-unchecked (no CRC_EXTRA): garbage, as MAVLink's C library treats them
+        valid = [m for m in msgs if m.get_type() != "BAD_DATA" and not isinstance(m, mav.MAVLink_unknown)]
         if self.signing is not None:   # unsigned, forged or replayed: as if never heard, peer not learned
             valid = [m for m in valid if self.signing.allows(m)]
         if not valid:

@@ -6,6 +6,7 @@ success, so a failed or cancelled transfer leaves the previous mission intact.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -15,6 +16,11 @@ from ..mission_item import MissionItem
 
 ACCEPTED, ERROR, UNSUPPORTED, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 1, 3, 13, 14, 15
 UNSUPPORTED_FRAME = 2
+INVALID_PARAM1, INVALID_PARAM5_X, INVALID_PARAM6_Y, INVALID_PARAM7 = 6, 10, 11, 12
+LOCATION_ALT_MAX_M = 83000      # AP_Common/Location.h
+# commands whose x/y/z are a position (AP_Mission::stored_in_location, the ones flown here)
+LOCATION_CMDS = {16, 17, 18, 19, 21, 22, 189}
+DO_JUMP = 177
 MISSION, FENCE, RALLY = 0, 1, 2     # MAV_MISSION_TYPE
 # fence items (MissionItemProtocol_Fence.cpp): return point, polygon vertices, circles
 FENCE_RETURN, FENCE_POLY_IN, FENCE_POLY_EX, FENCE_CIRCLE_IN, FENCE_CIRCLE_EX = 5000, 5001, 5002, 5003, 5004
@@ -37,18 +43,53 @@ class _Upload:
     end: int | None = None     # MISSION_WRITE_PARTIAL_LIST: last seq asked for (inclusive)
 
 
-def _item_from_msg(m) -> MissionItem:
-    """MISSION_ITEM_INT or (deprecated, float degrees) MISSION_ITEM -> MissionItem."""
+def _e7(deg: float) -> int | None:
+    """Float degrees (MISSION_ITEM) -> degE7; None when no int32 can carry it (NaN, inf, huge)."""
+    if not math.isfinite(deg) or abs(deg) > 214.7483647:
+        return None
+    return int(round(deg * 1e7))
+
+
+def decode_item(m, seq_shift: int = 0, mission_type: int | None = None) -> MissionItem | int:
+    """MISSION_ITEM_INT or (deprecated, float degrees) MISSION_ITEM -> MissionItem, or the
+    MAV_MISSION_RESULT refusing it when its x/y cannot be stored."""
     if m.get_type() == "MISSION_ITEM":
-        x, y = int(round(m.x * 1e7)), int(round(m.y * 1e7))
+        x, y = _e7(m.x), _e7(m.y)
+        if x is None:
+            return INVALID_PARAM5_X
+        if y is None:
+            return INVALID_PARAM6_Y
     else:
         x, y = int(m.x), int(m.y)
-    return MissionItem(m.seq, m.frame, m.command, m.current, m.autocontinue, m.param1, m.param2,
-                       m.param3, m.param4, x, y, float(m.z), getattr(m, "mission_type", 0))
+    mtype = getattr(m, "mission_type", 0) if mission_type is None else mission_type
+    return MissionItem(m.seq + seq_shift, m.frame, m.command, m.current, m.autocontinue, m.param1, m.param2,
+                       m.param3, m.param4, x, y, float(m.z), mtype)
+
+
+def _check_mission_item(it: MissionItem) -> int:
+    """As AP_Mission::mavlink_int_to_mission_cmd: an unknown command is UNSUPPORTED; a
+    position must be on Earth with a finite altitude under LOCATION_ALT_MAX_M. The SITL
+    also refuses infinite params 1-4 and a DO_JUMP without numbers (ArduPilot would cast
+    them to integers, which C leaves undefined)."""
+    if it.command not in mav.enums["MAV_CMD"]:
+        return UNSUPPORTED
+    for i, p in enumerate((it.param1, it.param2, it.param3, it.param4)):
+        if math.isinf(p) or (it.command == DO_JUMP and i < 2 and math.isnan(p)):
+            return INVALID_PARAM1 + i
+    if it.command in LOCATION_CMDS:
+        if not -900000000 <= it.x <= 900000000:
+            return INVALID_PARAM5_X
+        if not -1800000000 <= it.y <= 1800000000:
+            return INVALID_PARAM6_Y
+        if math.isnan(it.z) or abs(it.z) >= LOCATION_ALT_MAX_M:
+            return INVALID_PARAM7
+    return ACCEPTED
 
 
 def check_item(mtype: int, it: MissionItem) -> int:
-    """MAV_MISSION_RESULT for one uploaded fence/rally item (as ArduPilot converts them)."""
+    """MAV_MISSION_RESULT for one uploaded item (as ArduPilot converts them)."""
+    if mtype == MISSION:
+        return _check_mission_item(it)
     if mtype == FENCE:
         if it.frame not in _FENCE_FRAMES:
             return UNSUPPORTED_FRAME
@@ -61,11 +102,11 @@ def check_item(mtype: int, it: MissionItem) -> int:
         if it.frame not in _RALLY_FRAMES:
             return UNSUPPORTED_FRAME
         if not -900000000 <= it.x <= 900000000:
-            return 10          # INVALID_PARAM5_X
+            return INVALID_PARAM5_X
         if not -1800000000 <= it.y <= 1800000000:
-            return 11          # INVALID_PARAM6_Y
-        if not -32768 <= it.z <= 32767:
-            return 12          # INVALID_PARAM7
+            return INVALID_PARAM6_Y
+        if not -32768 <= it.z <= 32767:       # False for NaN too
+            return INVALID_PARAM7
         return ACCEPTED
     return ACCEPTED
 
@@ -230,8 +271,8 @@ class MissionServer:
             # duplicate (seq < expected) or out of sequence (seq > expected): ask again
             up.last_req = now
             return [self._req(up)]
-        it = _item_from_msg(m)
-        res = check_item(mtype, it)
+        it = decode_item(m)
+        res = it if isinstance(it, int) else check_item(mtype, it)
         if res != ACCEPTED:
             # ArduPilot aborts the transfer on a bad item; the stored list stays as it was
             self.upload = None

@@ -5,6 +5,8 @@ re-reads flight-relevant params every tick, so PARAM_SET really changes the flig
 """
 from __future__ import annotations
 
+import math
+
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 REAL32, INT32, INT8 = 9, 6, 2
@@ -44,7 +46,8 @@ class ParamStore:
         return self._vals.get(name, default)
 
     def set(self, name: str, value: float) -> bool:
-        if name not in self._vals:
+        """False for an unknown name, and for NaN/inf (ArduPilot's handle_param_set drops them)."""
+        if name not in self._vals or not math.isfinite(value):
             return False
         if self._types[name] != REAL32:
             value = float(int(round(value)))

@@ -10,6 +10,9 @@ As src/modules/mavlink/mavlink_mission.{h,cpp} (MavlinkMissionManager):
 - A download asked with the deprecated MISSION_REQUEST is answered with MISSION_ITEM
   (float degrees), as PX4 follows the requester's int/float mode.
 - After an upload the mission restarts from the item flagged current, else seq 0.
+- An item that cannot be flown (unknown command, position off Earth, NaN altitude) ends
+  the upload with its MAV_MISSION_RESULT; PX4 itself takes some of those and refuses the
+  mission later in its feasibility check; the SITL refuses them at once, as ArduPilot.
 
 Internally the mission is kept in the core's shape, [home] + items with seq + 1, so the
 autopilot's mission executor is shared with the ArduPilot personality.
@@ -29,7 +32,7 @@ from typing import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ..mission_item import MissionItem
-from .mission_server import MissionServer
+from .mission_server import MISSION, MissionServer, check_item, decode_item
 
 ACCEPTED, ERROR, INVALID_SEQUENCE = 0, 1, 13
 RETRY_S = 0.25
@@ -45,16 +48,6 @@ class _Upload:
     expected: int = 0
     last_rx: float = 0.0
     last_req: float = 0.0
-
-
-def _item(m) -> MissionItem:
-    """MISSION_ITEM_INT / MISSION_ITEM -> internal item (seq shifted by one for home)."""
-    if m.get_type() == "MISSION_ITEM":
-        x, y = int(round(m.x * 1e7)), int(round(m.y * 1e7))
-    else:
-        x, y = int(m.x), int(m.y)
-    return MissionItem(m.seq + 1, m.frame, m.command, m.current, m.autocontinue, m.param1, m.param2,
-                       m.param3, m.param4, x, y, float(m.z), 0)
 
 
 class Px4MissionServer:
@@ -165,7 +158,12 @@ class Px4MissionServer:
                 return []                               # a duplicate: the retry timer asks again if needed
             up.last_req = now
             return [self._req(up)]
-        up.items[m.seq] = _item(m)
+        it = decode_item(m, seq_shift=1, mission_type=0)
+        res = it if isinstance(it, int) else check_item(MISSION, it)
+        if res != ACCEPTED:
+            self.upload = None              # MavlinkMissionManager: NACK and end the transfer
+            return [self._ack(peer, res)]
+        up.items[m.seq] = it
         up.expected += 1
         if up.expected < up.count:
             up.last_req = now
