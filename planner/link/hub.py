@@ -58,6 +58,7 @@ class Hub:
                  signing: Signing | None = None) -> None:
         self.clock = clock
         self.tlog = tlog
+        self.sysid, self.compid = sysid, compid
         self.signing = signing   # when set: sign everything, drop what is not signed by the key
         self._sink = _Capture()
         self.encoder = MAV.MAVLink(self._sink, srcSystem=sysid, srcComponent=compid)
@@ -136,12 +137,19 @@ class Hub:
                     self.routes[src] = Route(transport, address, now)
                 else:
                     route.last_heard = now
+            if not self._for_us(msg):
+                continue      # a reply meant for another GCS on the same link (MAVSDK drops it too)
             for txn, _ in list(self._active):
                 if txn.target_system == src and not txn.done:
                     self._send_all(src, txn.handle(msg, now))
             for callback in self._subscribers:
                 callback(msg)
         self._reap()
+
+    def _for_us(self, msg) -> bool:
+        """Addressed to this GCS, or to everyone (0), or not addressed at all (telemetry)."""
+        return (getattr(msg, "target_system", 0) in (0, self.sysid)
+                and getattr(msg, "target_component", 0) in (0, self.compid))
 
     # -- send --------------------------------------------------------------
     def pack(self, msg) -> bytes:
