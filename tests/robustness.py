@@ -212,15 +212,19 @@ class Listener:
     def close(self) -> None:
         self.sock.close()
 
-    def poll(self, seconds: float):
+    def datagrams(self, seconds: float):
+        """(data, address) of every datagram heard for `seconds` of wall time."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             try:
-                data, addr = self.sock.recvfrom(65536)
+                yield self.sock.recvfrom(65536)
             except socket.timeout:
                 continue
             except OSError:
                 return
+
+    def poll(self, seconds: float):
+        for data, addr in self.datagrams(seconds):
             for m in self.parser.parse_buffer(data) or []:
                 if m.get_type() == "BAD_DATA":
                     continue
@@ -315,8 +319,9 @@ def bad_file_figures(files: list[Path] | None = None) -> dict:
     return {"files": len(files), "tracebacks": tracebacks, "wrong_exit": wrong_exit, "unlocated": unlocated}
 
 
-def _signer(key: bytes | None, link_id: int = 1, age_s: float = 0.0) -> mav.MAVLink:
-    """A GCS encoder (255/190) signing with pymavlink's own signer; None: unsigned."""
+def gcs_signer(key: bytes | None, link_id: int = 1, age_s: float = 0.0) -> mav.MAVLink:
+    """A GCS encoder (255/190) signing with pymavlink's own signer (independent of
+    ours), its timestamp `age_s` behind the wall clock; key None: unsigned."""
     enc = mav.MAVLink(None, srcSystem=255, srcComponent=190)
     if key is not None:
         enc.signing.secret_key, enc.signing.sign_outgoing, enc.signing.link_id = key, True, link_id
@@ -356,13 +361,14 @@ def signing_figures(n: int = 20, speedup: float = 10.0) -> dict:
             def set_mode(enc, mode: int, i: int) -> bytes:
                 return mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_DO_SET_MODE, 0, 1, mode, i, 0, 0, 0, 0
                                                         ).pack(enc)
-            good = _signer(key)
+            good = gcs_signer(key)
             signed = [set_mode(good, 12 if i % 2 else 5, i) for i in range(n)]
             figures = {"signed_sent": n, "signed_accepted": sum(obeyed([f]) for f in signed)}
-            bad = {"unsigned": [set_mode(_signer(None), 11, i) for i in range(n)],
-                   "wrong_key": [set_mode(_signer(hashlib.sha256(b"guess%d" % i).digest()), 11, i) for i in range(n)],
+            bad = {"unsigned": [set_mode(gcs_signer(None), 11, i) for i in range(n)],
+                   "wrong_key": [set_mode(gcs_signer(hashlib.sha256(b"guess%d" % i).digest()), 11, i)
+                                 for i in range(n)],
                    "replayed": [signed[i % len(signed)] for i in range(n)],
-                   "old_timestamp": [set_mode(_signer(key, link_id=100 + i % 100, age_s=120), 11, i)
+                   "old_timestamp": [set_mode(gcs_signer(key, link_id=100 + i % 100, age_s=120), 11, i)
                                      for i in range(n)]}
             for kind, frames in bad.items():
                 figures[f"{kind}_sent"] = len(frames)

@@ -17,6 +17,21 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+class RecordingTransport:
+    """A planner link Transport that keeps what the hub sends, for hub tests without sockets."""
+
+    name = "recording"
+
+    def __init__(self) -> None:
+        self.sent: list[bytes] = []
+
+    def send(self, data: bytes, address) -> None:
+        self.sent.append(data)
+
+    def close(self) -> None:
+        pass
+
+
 class Processes:
     def __init__(self) -> None:
         self.procs: list[subprocess.Popen] = []

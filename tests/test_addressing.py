@@ -16,6 +16,7 @@ from planner.link.wire import MissionItem
 
 from .robustness import pack
 from .sitl_sim import Sim
+from .support import RecordingTransport
 
 LOITER = 12
 
@@ -42,24 +43,11 @@ def test_the_vehicle_ignores_what_is_addressed_to_others(kind):
     assert ack.result == 0 and v.ap.mode != mode0
 
 
-class _Sink:
-    name = "test"
-
-    def __init__(self) -> None:
-        self.sent: list[bytes] = []
-
-    def send(self, data: bytes, address) -> None:
-        self.sent.append(data)
-
-    def close(self) -> None:
-        pass
-
-
 def test_the_planner_ignores_replies_addressed_to_another_gcs():
     loop = asyncio.new_event_loop()
     try:
         hub = Hub(MissionClock(1.0))
-        link = _Sink()
+        link = RecordingTransport()
         cmd = CommandTransaction(1, 1, 176, (1.0, LOITER))
         upload = MissionUpload(1, 1, [MissionItem(16), MissionItem(16)])
         for txn in (cmd, upload):

@@ -33,6 +33,7 @@ from sitl.mission_item import MissionItem as StoredItem
 
 from .robustness import FLOATS, GCS_INPUTS, VEHICLE_INPUTS, pack, random_message
 from .sitl_sim import HOME, Sim
+from .support import RecordingTransport
 
 EXAMPLES = int(os.environ.get("MAVCOOP_FUZZ_EXAMPLES", "30"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=os.environ.get("MAVCOOP_FUZZ_RANDOM") != "1",
@@ -226,19 +227,6 @@ def _two_planes(root):
     return load_mission(root / "missions" / "two-planes.xml")
 
 
-class _NullTransport:
-    name = "fuzz"
-
-    def __init__(self) -> None:
-        self.sent: list[bytes] = []
-
-    def send(self, data: bytes, address) -> None:
-        self.sent.append(data)
-
-    def close(self) -> None:
-        pass
-
-
 @FUZZ
 @given(rng=st.randoms(use_true_random=False), n=st.integers(1, 120))
 def test_planner_receive_path_survives_any_datagram(rng, n):
@@ -263,7 +251,7 @@ def test_planner_receive_path_survives_any_datagram(rng, n):
         controller = MissionController(_two_planes(ROOT), hub, clock, Timeline())
         for ac in controller.state.aircraft.values():
             ac.launched = True
-        transport = _NullTransport()
+        transport = RecordingTransport()
         txns = [MissionUpload(1, 1, _items(rng, 3)), CommandTransaction(2, 1, 176, (1.0, 10.0))]
         for txn in txns:
             hub._active.append((txn, loop.create_future()))

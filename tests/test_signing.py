@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import socket
 import time
 
 import pytest
@@ -22,27 +21,13 @@ from planner.link.signing import (SigningKeyError, Signing, key_from_passphrase,
 from planner.mission.xmlio import load_mission
 from sitl.mavlink.signing import KeyFileError, Secret, VehicleSigning, read_key_file
 
+from .robustness import Listener, gcs_signer
 from .support import ROOT, Processes, free_udp_port, run_planner, start_fleet
 
 PASSPHRASE = "correct-horse-battery-staple-7"
 KEY = hashlib.sha256(PASSPHRASE.encode()).digest()
 SPEEDUP = 20
 LOITER, FBWA, RTL = 12, 5, 11      # ArduPlane custom modes
-
-
-def ticks_now(offset_s: float = 0.0) -> int:
-    return int((time.time() + offset_s - 1420070400) * 100_000)
-
-
-def signer(key: bytes | None, link_id: int = 1, timestamp: int | None = None) -> mav.MAVLink:
-    """A pymavlink encoder as a GCS (255/190), signing with `key` (None: unsigned)."""
-    enc = mav.MAVLink(None, srcSystem=255, srcComponent=190)
-    if key is not None:
-        enc.signing.secret_key = key
-        enc.signing.sign_outgoing = True
-        enc.signing.link_id = link_id
-        enc.signing.timestamp = ticks_now() if timestamp is None else timestamp
-    return enc
 
 
 def set_mode(mode: int) -> mav.MAVLink_message:
@@ -105,18 +90,18 @@ def test_verdicts_on_frames_signed_by_pymavlink(checker):
         check = Signing(key_from_passphrase(PASSPHRASE), time.time).accept
     else:
         check = VehicleSigning(Secret(KEY, "k"), time.time).allows
-    enc = signer(KEY)
+    enc = gcs_signer(KEY)
     good = set_mode(LOITER).pack(enc)
     assert check(_parsed(good))
     assert not check(_parsed(good)), "a replay of an accepted frame must be rejected"
     assert check(_parsed(set_mode(FBWA).pack(enc)))
-    assert not check(_parsed(set_mode(RTL).pack(signer(None))))
-    assert not check(_parsed(set_mode(RTL).pack(signer(b"\x01" * 32))))
-    old = signer(KEY, link_id=9, timestamp=ticks_now(-120))
+    assert not check(_parsed(set_mode(RTL).pack(gcs_signer(None))))
+    assert not check(_parsed(set_mode(RTL).pack(gcs_signer(b"\x01" * 32))))
+    old = gcs_signer(KEY, link_id=9, age_s=120)
     assert not check(_parsed(set_mode(RTL).pack(old))), "a new stream over a minute old"
-    recent = signer(KEY, link_id=10, timestamp=ticks_now(-30))
+    recent = gcs_signer(KEY, link_id=10, age_s=30)
     assert check(_parsed(set_mode(RTL).pack(recent))), "a new stream under a minute old"
-    radio = mav.MAVLink_radio_status_message(200, 190, 50, 30, 20, 0, 0).pack(signer(None))
+    radio = mav.MAVLink_radio_status_message(200, 190, 50, 30, 20, 0, 0).pack(gcs_signer(None))
     assert check(_parsed(radio))
 
 
@@ -128,9 +113,9 @@ def test_a_forged_future_timestamp_does_not_lock_out_the_real_sender(checker):
         check = Signing(key_from_passphrase(PASSPHRASE), time.time).accept
     else:
         check = VehicleSigning(Secret(KEY, "k"), time.time).allows
-    real = signer(KEY, link_id=1)
+    real = gcs_signer(KEY, link_id=1)
     assert check(_parsed(set_mode(LOITER).pack(real)))
-    forged = signer(b"\x02" * 32, link_id=1, timestamp=ticks_now(3600))
+    forged = gcs_signer(b"\x02" * 32, link_id=1, age_s=-3600)
     assert not check(_parsed(set_mode(RTL).pack(forged)))
     assert check(_parsed(set_mode(FBWA).pack(real)))
 
@@ -150,22 +135,15 @@ def test_outgoing_timestamps_increase_and_follow_the_wall_clock():
 
 
 # ---------------------------------------------------------------- a signing vehicle on the wire
-class RawGcs:
+class RawGcs(Listener):
     """A bare UDP socket speaking MAVLink with pymavlink, as an attacker or a GCS would."""
 
-    def __init__(self, port: int | None = None) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", port or 0))
-        self.sock.settimeout(0.2)
+    def __init__(self) -> None:
+        super().__init__()
         self.vehicle: tuple[str, int] | None = None
         self.keyed = mav.MAVLink(None)
         self.keyed.signing.secret_key = KEY     # pymavlink checks what the vehicle signs
         self.keyed.robust_parsing = True
-        self.plain = mav.MAVLink(None)
-        self.plain.robust_parsing = True
-
-    def close(self) -> None:
-        self.sock.close()
 
     def send(self, frame: bytes, via: "RawGcs | None" = None) -> None:
         assert self.vehicle is not None
@@ -173,14 +151,9 @@ class RawGcs:
 
     def messages(self, seconds: float):
         """Everything heard for `seconds` (wall): (parsed without key, accepted by pymavlink with key)."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            try:
-                data, addr = self.sock.recvfrom(4096)
-            except socket.timeout:
-                continue
+        for data, addr in self.datagrams(seconds):
             self.vehicle = self.vehicle or addr
-            plain = [m for m in self.plain.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
+            plain = [m for m in self.parser.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
             keyed = [m for m in self.keyed.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
             for m in plain:
                 yield m, any(k.get_type() == m.get_type() for k in keyed)
@@ -216,9 +189,9 @@ def signing_vehicle(tmp_path_factory):
     keyfile = tmp_path_factory.mktemp("key") / "fleet.key"
     keyfile.write_text(PASSPHRASE + "\n")
     procs = Processes()
-    gcs = RawGcs(free_udp_port())
+    gcs = RawGcs()
     try:
-        proc = procs.start("-m", "sitl", "--fixedwing", "1", "--gcs", f"udp:127.0.0.1:{gcs.sock.getsockname()[1]}",
+        proc = procs.start("-m", "sitl", "--fixedwing", "1", "--gcs", f"udp:127.0.0.1:{gcs.port}",
                            "--api-port-base", "0", "--speedup", "10", "--signing-key", str(keyfile))
         line = proc.stdout.readline()
         assert "signing=on" in line and PASSPHRASE not in line, line
@@ -240,7 +213,7 @@ def test_unsigned_and_wrongly_signed_commands_are_ignored(signing_vehicle):
     gcs = signing_vehicle
     before = mode_of(gcs.heartbeats_after(lambda: None, 2))
     target = RTL if before != RTL else FBWA
-    for enc in (signer(None), signer(b"\x55" * 32), signer(hashlib.sha256(b"guess").digest())):
+    for enc in (gcs_signer(None), gcs_signer(b"\x55" * 32), gcs_signer(hashlib.sha256(b"guess").digest())):
         seen = gcs.heartbeats_after(lambda enc=enc: gcs.send(set_mode(target).pack(enc)))
         assert acks(seen) == [], "a command not signed with the key was answered"
         assert mode_of(seen) == before, "a command not signed with the key took effect"
@@ -248,7 +221,7 @@ def test_unsigned_and_wrongly_signed_commands_are_ignored(signing_vehicle):
 
 def test_signed_commands_are_obeyed_and_replays_are_not(signing_vehicle):
     gcs = signing_vehicle
-    enc = signer(KEY, link_id=3)
+    enc = gcs_signer(KEY, link_id=3)
     loiter = set_mode(LOITER).pack(enc)
     seen = gcs.heartbeats_after(lambda: gcs.send(loiter), 4)
     assert acks(seen) == [mav.MAV_RESULT_ACCEPTED] and mode_of(seen) == LOITER
@@ -262,10 +235,10 @@ def test_signed_commands_are_obeyed_and_replays_are_not(signing_vehicle):
             assert acks(seen) == [] and mode_of(seen) == FBWA, "a replayed command was obeyed"
     finally:
         other.close()
-    stale = signer(KEY, link_id=42, timestamp=ticks_now(-120))   # correctly signed, 2 minutes old
+    stale = gcs_signer(KEY, link_id=42, age_s=120)   # correctly signed, 2 minutes old
     seen = gcs.heartbeats_after(lambda: gcs.send(set_mode(RTL).pack(stale)))
     assert acks(seen) == [] and mode_of(seen) == FBWA, "an old-timestamp command was obeyed"
-    forged = signer(b"\x07" * 32, link_id=3, timestamp=ticks_now(3600))
+    forged = gcs_signer(b"\x07" * 32, link_id=3, age_s=-3600)
     gcs.send(set_mode(RTL).pack(forged))
     seen = gcs.heartbeats_after(lambda: gcs.send(set_mode(LOITER).pack(enc)), 4)
     assert acks(seen) == [mav.MAV_RESULT_ACCEPTED] and mode_of(seen) == LOITER, \
