@@ -36,7 +36,10 @@ from .sitl_sim import HOME, Sim
 from .support import RecordingTransport
 
 EXAMPLES = int(os.environ.get("MAVCOOP_FUZZ_EXAMPLES", "30"))
-FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=os.environ.get("MAVCOOP_FUZZ_RANDOM") != "1",
+# Fixed examples by default, so the suite is repeatable; MAVCOOP_FUZZ_RANDOM=1 and a larger
+# MAVCOOP_FUZZ_EXAMPLES explore further (a failure prints the example to replay).
+FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
+                derandomize=os.environ.get("MAVCOOP_FUZZ_RANDOM") != "1",
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 GCS_PEERS = [(255, 190), (255, 0), (254, 190), (1, 1)]
 _PACKER = mav.MAVLink(None, srcSystem=1, srcComponent=1)

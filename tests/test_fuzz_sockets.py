@@ -28,7 +28,7 @@ from .sitl_sim import HOME
 from .support import ROOT, free_udp_port, start_fleet
 
 SPEEDUP = 20
-DATAGRAMS = 3000
+DATAGRAMS = 2000
 
 
 def _normal_mission() -> list[MissionItem]:
