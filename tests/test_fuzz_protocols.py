@@ -269,3 +269,28 @@ def test_planner_receive_path_survives_any_datagram(rng, n):
         assert all(txn.done for txn in txns)
     finally:
         loop.close()
+
+
+@pytest.mark.parametrize("side", ["sitl", "planner"])
+def test_a_forged_length_byte_does_not_swallow_the_commands_that_follow(side):
+    """A frame header claiming 255 payload bytes plus a signature makes a stream
+    parser wait for 280 bytes: the next real datagrams would fill it and be lost
+    (found by the socket fuzzer: a mission upload timed out after the fuzz). A
+    datagram that parses on its own wins; a frame split across datagrams still
+    parses."""
+    from planner.clock import MissionClock
+    from planner.link.hub import Hub
+    from sitl.mavlink.endpoint import _parse, _parser
+
+    cmd = pack(mav.MAVLink_command_long_message(1, 1, 176, 0, 1, 12, 0, 0, 0, 0, 0))
+    forged = bytes([0xFD, 0xFF, 0x01, 0, 0, 255, 190, 76, 0, 0]) + b"\x00" * 20
+    if side == "sitl":
+        entry = [_parser(), None]
+        parse = lambda data: _parse(entry, data)   # noqa: E731
+    else:
+        hub = Hub(MissionClock(1.0))
+        link = RecordingTransport()
+        parse = lambda data: hub._parse(link, ("127.0.0.1", 1), data)   # noqa: E731
+    assert [m.get_type() for m in parse(forged)] == []
+    assert [m.get_type() for m in parse(cmd)] == ["COMMAND_LONG"]
+    assert parse(cmd[:7]) == [] and [m.get_type() for m in parse(cmd[7:])] == ["COMMAND_LONG"]

@@ -100,18 +100,32 @@ class Hub:
         self._subscribers.append(callback)
 
     # -- receive -----------------------------------------------------------
-    def _parser(self, transport: Transport, address: Address | None) -> MAV.MAVLink:
+    @staticmethod
+    def _new_parser() -> MAV.MAVLink:
+        parser = MAV.MAVLink(None)
+        parser.robust_parsing = True
+        return parser
+
+    def _parse(self, transport: Transport, address: Address | None, data: bytes) -> list:
+        """One parser per peer, as frames may span datagrams (or TCP reads). When the
+        parser still waits for the rest of a frame (a forged length byte, say) and
+        this chunk starts a frame that parses on its own, the wait was for garbage:
+        start afresh rather than let it swallow the next few hundred real bytes."""
         key = (id(transport), address)
         parser = self._parsers.get(key)
         if parser is None:
-            parser = MAV.MAVLink(None)
-            parser.robust_parsing = True
-            self._parsers[key] = parser
-        return parser
+            parser = self._parsers[key] = self._new_parser()
+        elif parser.buf_len() and data[:1] in (b"\xfd", b"\xfe"):
+            fresh = self._new_parser()
+            messages = fresh.parse_buffer(data) or []
+            if any(m.get_type() != "BAD_DATA" for m in messages):
+                self._parsers[key] = fresh
+                return messages
+        return parser.parse_buffer(data) or []
 
     def _on_datagram(self, transport: Transport, data: bytes, address: Address | None) -> None:
         try:
-            messages = self._parser(transport, address).parse_buffer(data) or []
+            messages = self._parse(transport, address, data)
         except Exception:   # pymavlink raises on some corrupt input even when robust
             self.bad_packets += 1
             return

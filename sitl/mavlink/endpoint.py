@@ -13,6 +13,27 @@ from .signing import VehicleSigning
 PEER_TTL_WALL = 10.0   # wall seconds a silent peer stays subscribed
 
 
+def _parser() -> mav.MAVLink:
+    parser = mav.MAVLink(None)
+    parser.robust_parsing = True
+    return parser
+
+
+def _parse(entry: list, data: bytes) -> list:
+    """Parse one datagram with the peer's parser (entry[0]). A frame may span
+    datagrams, so the parser keeps state; but when it still waits for the rest
+    of a frame (perhaps a forged length byte) and a datagram that starts a frame
+    parses on its own, the wait was for garbage: start afresh, or hostile
+    input could swallow the next few hundred bytes of real commands."""
+    if entry[0].buf_len() and data[:1] in (b"\xfd", b"\xfe"):
+        fresh = _parser()
+        msgs = fresh.parse_buffer(data) or []
+        if any(m.get_type() != "BAD_DATA" for m in msgs):
+            entry[0] = fresh
+            return msgs
+    return entry[0].parse_buffer(data) or []
+
+
 class Link(asyncio.DatagramProtocol):
     def __init__(self, name: str, sysid: int, dest: tuple[str, int] | None,
                  on_message: Callable[[object, "Link"], None], wall: Callable[[], float],
@@ -33,11 +54,9 @@ class Link(asyncio.DatagramProtocol):
     def datagram_received(self, data: bytes, addr) -> None:
         entry = self.peers.get(addr)
         if entry is None:
-            parser = mav.MAVLink(None)
-            parser.robust_parsing = True
-            entry = [parser, None]
+            entry = [_parser(), None]
         try:
-            msgs = entry[0].parse_buffer(data) or []
+            msgs = _parse(entry, data)
         except Exception:
             return
         # unknown ids come up CRC-unchecked (no CRC_EXTRA): garbage, as MAVLink's C library treats them
