@@ -279,21 +279,24 @@ def test_a_signed_planner_run_completes_and_never_shows_the_key(processes, tmp_p
     assert set(by_src) >= {1, 2, 255} and all(all(v) for v in by_src.values())
 
 
-@pytest.mark.parametrize("vehicle_key", [None, "other-fleet-passphrase"])
-def test_the_planner_ignores_vehicles_not_signing_with_its_key(processes, tmp_path, keyfile, vehicle_key):
+def test_the_planner_ignores_vehicles_not_signing_with_its_key(processes, tmp_path, keyfile):
+    """Aircraft 'near' (sysid 1) does not sign, 'far' (sysid 2) signs with another
+    fleet's key: the planner hears neither."""
     mission = load_mission(ROOT / "missions" / "two-planes.xml")
     port = free_udp_port()
-    extra = ()
-    if vehicle_key is not None:
-        other = tmp_path / "other.key"
-        other.write_text(vehicle_key)
-        extra = ("--signing-key", str(other))
-    start_fleet(processes, mission, port, SPEEDUP, *extra)
+    other = tmp_path / "other.key"
+    other.write_text("other-fleet-passphrase\n")
+    h = mission.home
+    for sysid, extra in ((1, ()), (2, ("--signing-key", str(other)))):
+        processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "1",
+                        "--sysid-base", str(sysid), "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0",
+                        "--speedup", str(SPEEDUP), *extra)
     rc, out, summary = run_planner(processes, "missions/two-planes.xml", port, SPEEDUP, tmp_path / "out",
                                    "--signing-key", str(keyfile), "--fleet-timeout", "30")
     assert rc == 1 and summary is None, out[-2000:]
-    assert "no heartbeat and position from" in out
-    assert PASSPHRASE not in out and (vehicle_key or PASSPHRASE) not in out
+    [line] = [ln for ln in out.splitlines() if "no heartbeat and position from" in ln]
+    assert "near" in line and "far" in line, line
+    assert PASSPHRASE not in out and "other-fleet-passphrase" not in out
 
 
 def test_planner_bad_key_file_is_a_one_line_error(processes, tmp_path):
