@@ -105,6 +105,10 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="share the fleet with another ground station: every vehicle's traffic "
                              "goes to URL (udp:HOST:PORT sends there, like MAVProxy --out) and its "
                              "replies go to the vehicle they address; may be repeated")
+    parser.add_argument("--signing-key", metavar="KEYFILE",
+                        help="MAVLink 2 signing: sign everything sent and ignore vehicles' messages "
+                             "not signed with this key (file: one passphrase line, as MAVProxy's "
+                             "'signing setup PASSPHRASE')")
     parser.set_defaults(handler=cmd_run)
 
 
@@ -133,7 +137,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             names = ", ".join(a.name for a in mission.aircraft)
             raise MavcoopError(f"--event: no aircraft {ev.aircraft!r} in {args.file} "
                                f"(aircraft: {names})") from None
+    from planner.link.signing import load_key
     from planner.link.transport import parse_connection
+    signing_key = load_key(args.signing_key) if args.signing_key else None
     connect = args.connect or ["udpin:127.0.0.1:14550"]
     for url in connect:
         parse_connection(url)
@@ -145,7 +151,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         options=RunOptions(fleet_timeout=args.fleet_timeout, max_duration=args.max_duration,
                            tcas=not args.no_tcas, events=events),
         interactive=args.interactive or sys.stdin.isatty(), quiet=args.quiet,
-        http=args.http, http_host=args.http_host, forward=args.forward)
+        http=args.http, http_host=args.http_host, forward=args.forward, signing_key=signing_key)
     return main_run(cfg)
 
 
