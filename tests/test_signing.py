@@ -256,7 +256,7 @@ def test_a_signed_planner_run_completes_and_never_shows_the_key(processes, tmp_p
     assert rc == 0, out[-3000:]
     assert summary["tasks"]["zone"]["status"] == "DONE"
     secrets = [PASSPHRASE.encode(), KEY, KEY.hex().encode(), KEY.hex().upper().encode()]
-    written = {p.name: p.read_bytes() for p in out_dir.iterdir()}
+    written = {str(p.relative_to(out_dir)): p.read_bytes() for p in out_dir.rglob("*") if p.is_file()}
     assert written and out
     for name, data in [("stdout+stderr", out.encode()), *written.items()]:
         for s in secrets:
@@ -274,6 +274,8 @@ def test_a_signed_planner_run_completes_and_never_shows_the_key(processes, tmp_p
         frame = tlog[i + 8:i + 8 + length]
         i += 8 + length
         m = plain.parse_buffer(frame)[0]
+        if m.get_type() == "TUNNEL" and m.target_system == m.get_srcSystem():
+            continue   # the run's journal (planner.report.journal): written to the log, never sent
         ok = [x for x in keyed.parse_buffer(frame) or [] if x.get_type() != "BAD_DATA"]
         by_src.setdefault(m.get_srcSystem(), []).append(bool(frame[2] & 1) and bool(ok))
     assert set(by_src) >= {1, 2, 255} and all(all(v) for v in by_src.values())
