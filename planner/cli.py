@@ -13,6 +13,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
+from planner.check.cli import add_check_parser
 from planner.errors import MavcoopError, MissionFileError
 from planner.mission.xmlio import load_mission
 
@@ -123,6 +124,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     add_validate_parser,
     add_run_parser,
+    add_check_parser,
 ]
 
 

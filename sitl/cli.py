@@ -10,6 +10,7 @@ import sys
 import numpy as np
 
 from .clock import SimClock
+from .faults import FAULTS, NAMES as FAULT_NAMES
 from .fleet import Fault, Fleet, run
 from .geo import Geo
 from .mavlink.endpoint import Link, send_all
@@ -96,6 +97,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--autopilot", choices=AUTOPILOTS, default="ardupilot",
                     help="what every vehicle presents itself as (per vehicle: --vehicle multirotor:px4)")
     ap.add_argument("--fault", action="append", default=[], help="TIME:SYSID:battery|battery-clear|link[:S]|link-clear")
+    ap.add_argument("--protocol-fault", action="append", default=[], choices=FAULT_NAMES, metavar="NAME",
+                    help="TEST ONLY: break the MAVLink protocol in one named way (repeatable): "
+                         + ", ".join(FAULT_NAMES) + "; see sitl/faults.py")
     ap.add_argument("--wind", default=None, metavar="SPEED,DIR",
                     help="constant wind: m/s, degrees it blows FROM (e.g. 8,270 = westerly)")
     ns = ap.parse_args(argv)
@@ -136,6 +140,12 @@ async def _amain(ns: argparse.Namespace) -> int:
         fleet.fw = type(fleet.fw)(**{**fleet.fw.__dict__,
                                      "heading": rng.uniform(-0.05, 0.05, len(fleet.planes)) % (2 * np.pi)})
     fleet.faults = list(ns.faults)
+    for v in fleet.vehicles:
+        v.params.set("SIM_SPEEDUP", ns.speedup)
+    for name in ns.protocol_fault:
+        FAULTS.enable(name)
+    if ns.protocol_fault:
+        print(f"sitl: TEST ONLY protocol faults on: {', '.join(FAULTS.active())}", file=sys.stderr, flush=True)
     if ns.wind_t[0] > 0:
         from .autopilot.nav import wind_vector
         fleet.wind = wind_vector(*ns.wind_t)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ..autopilot.modes import CopterMode, PlaneMode
+from ..faults import FAULTS
 from ..mission_item import frame_alt_to_rel
 from . import telemetry as T
 
@@ -70,6 +71,8 @@ class CommandHandler:
             result = last[1]                      # duplicate resend: ACK again, do not re-execute
         else:
             result = self.execute(c, now, extra)
+            if result == UNSUPPORTED and FAULTS.wrong_ack_result:
+                result = ACCEPTED                 # test-only fault: claims to have done it
             self._last[src] = (c.key(), result)
         ack = mav.MAVLink_command_ack_message(c.command, result, 0, 0, src[0], src[1])
         return [ack] + extra

@@ -6,11 +6,12 @@ success, so a failed or cancelled transfer leaves the previous mission intact.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from ..faults import FAULTS
 from ..mission_item import MissionItem
 
 ACCEPTED, ERROR, UNSUPPORTED, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 1, 3, 13, 14, 15
@@ -160,6 +161,8 @@ class MissionServer:
             return []
         peer = (m.get_srcSystem(), m.get_srcComponent())
         mtype = getattr(m, "mission_type", 0)
+        if FAULTS.missing_capability and mtype == RALLY:
+            return [self._ack(peer, UNSUPPORTED, mtype)]     # test-only fault: claimed, not backed
         if t in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             return self._on_item(m, peer, mtype, now)
         if mtype not in (MISSION, FENCE, RALLY):
@@ -179,8 +182,15 @@ class MissionServer:
             it = items[m.seq]
             z = 0.0 if mtype == FENCE else it.z          # ArduPilot stores no fence altitude
             frame = it.frame if mtype == MISSION else (3 if mtype == RALLY else it.frame)
+            seq = it.seq + 1 if FAULTS.wrong_seq and mtype == MISSION and it.seq >= 1 else it.seq
+            if t == "MISSION_REQUEST":
+                # MissionItemProtocol::handle_mission_request: the deprecated request gets
+                # the deprecated MISSION_ITEM (float degrees), as the spec says
+                return [mav.MAVLink_mission_item_message(
+                    peer[0], peer[1], seq, frame, it.command, 0, it.autocontinue,
+                    it.param1, it.param2, it.param3, it.param4, it.x * 1e-7, it.y * 1e-7, z, mtype)]
             return [mav.MAVLink_mission_item_int_message(
-                peer[0], peer[1], it.seq, frame, it.command, 0, it.autocontinue,
+                peer[0], peer[1], seq, frame, it.command, 0, it.autocontinue,
                 it.param1, it.param2, it.param3, it.param4, it.x, it.y, z, mtype)]
         # MISSION_CLEAR_ALL
         if self._busy(mtype, peer):
@@ -241,6 +251,8 @@ class MissionServer:
         else:
             up.items.append(it)
         up.expected += 1
+        if FAULTS.skip_item_request and mtype == MISSION and up.expected == 1 and up.count >= 3:
+            up.items[1], up.expected = replace(it, seq=1), 2                  # test-only fault: item 1 never asked
         if up.expected < up.count:
             up.last_req = now
             return [self._req(up)]

@@ -7,12 +7,17 @@ from __future__ import annotations
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from ..faults import FAULTS
+
 REAL32, INT32, INT8 = 9, 6, 2
 
 _COMMON = [
     ("SYSID_THISMAV", 1, INT32), ("SYSID_MYGCS", 255, INT32),
     ("BATT_CAPACITY", 5000, INT32), ("BATT_LOW_VOLT", 14.4, REAL32), ("BATT_CRT_VOLT", 14.0, REAL32),
     ("BATT_LOW_MAH", 0, REAL32), ("BATT_CRT_MAH", 0, REAL32), ("BATT_LOW_TIMER", 10, INT32),
+    # ArduPilot SITL's own simulator parameter (the fleet sets it to --speedup): what tells a
+    # client, honestly, that this vehicle is a simulator (planner check --flight relies on it)
+    ("SIM_SPEEDUP", 1.0, REAL32),
 ]
 PLANE_DEFAULTS = _COMMON + [
     ("BATT_FS_LOW_ACT", 1, INT8), ("BATT_FS_CRT_ACT", 2, INT8),
@@ -64,7 +69,12 @@ class ParamStore:
 
     def value_msg(self, name: str):
         return mav.MAVLink_param_value_message(name.encode(), self._vals[name], self._types[name],
-                                               len(self._names), self._names.index(name))
+                                               self.announced_count, self._names.index(name))
+
+    @property
+    def announced_count(self) -> int:
+        """param_count as sent (one too many under the test-only lying-param-count fault)."""
+        return len(self._names) + (1 if FAULTS.lying_param_count else 0)
 
 
 def _pid(m) -> str:

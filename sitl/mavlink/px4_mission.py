@@ -28,6 +28,7 @@ from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from ..faults import FAULTS
 from ..mission_item import MissionItem
 from .mission_server import MissionServer
 
@@ -137,12 +138,13 @@ class Px4MissionServer:
                 return [self._ack(peer, INVALID_SEQUENCE)]
             it = self._stored[m.seq]
             cur = 1 if m.seq == self._current() else 0
+            seq = m.seq + 1 if FAULTS.wrong_seq and m.seq >= 1 else m.seq     # test-only fault
             if t == "MISSION_REQUEST":
                 return [mav.MAVLink_mission_item_message(
-                    peer[0], peer[1], m.seq, it.frame, it.command, cur, it.autocontinue, it.param1, it.param2,
+                    peer[0], peer[1], seq, it.frame, it.command, cur, it.autocontinue, it.param1, it.param2,
                     it.param3, it.param4, it.x * 1e-7, it.y * 1e-7, it.z, 0)]
             return [mav.MAVLink_mission_item_int_message(
-                peer[0], peer[1], m.seq, it.frame, it.command, cur, it.autocontinue, it.param1, it.param2,
+                peer[0], peer[1], seq, it.frame, it.command, cur, it.autocontinue, it.param1, it.param2,
                 it.param3, it.param4, it.x, it.y, it.z, 0)]
         if t == "MISSION_CLEAR_ALL":
             if self.upload is not None and self.upload.peer != peer:
@@ -167,6 +169,8 @@ class Px4MissionServer:
             return [self._req(up)]
         up.items[m.seq] = _item(m)
         up.expected += 1
+        if FAULTS.skip_item_request and up.expected == 1 and up.count >= 3:
+            up.items[1], up.expected = replace(up.items[0], seq=2), 2   # test-only fault
         if up.expected < up.count:
             up.last_req = now
             return [self._req(up)]

@@ -21,6 +21,8 @@ _COMMON = [
     ("COM_LOW_BAT_ACT", 3, INT32), ("COM_DL_LOSS_T", 10, INT32), ("NAV_DLL_ACT", 0, INT32),
     ("MIS_TAKEOFF_ALT", 2.5, REAL32), ("NAV_ACC_RAD", 10.0, REAL32), ("NAV_LOITER_RAD", 80.0, REAL32),
     ("RTL_RETURN_ALT", 60.0, REAL32),
+    # PX4 SITL's battery simulator parameter: the sign that this is a simulator (not read here)
+    ("SIM_BAT_DRAIN", 60.0, REAL32),
 ]
 PX4_COPTER_DEFAULTS = _COMMON + [
     ("MPC_XY_CRUISE", 5.0, REAL32), ("MPC_Z_V_AUTO_UP", 3.0, REAL32), ("MPC_Z_V_AUTO_DN", 1.5, REAL32),
@@ -82,7 +84,8 @@ class Px4ParamStore(ParamStore):
     def value_msg(self, name: str):
         t = self._types[name]
         v = _i2f(int(self._vals[name])) if t == INT32 else self._vals[name]
-        return mav.MAVLink_param_value_message(name.encode(), v, t, len(self._names), self._names.index(name))
+        return mav.MAVLink_param_value_message(name.encode(), v, t, self.announced_count,
+                                               self._names.index(name))
 
 
 class Px4ParamServer(ParamServer):
