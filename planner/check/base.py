@@ -3,7 +3,6 @@ check runs in, how it says FAIL or SKIP, and the guard that puts back every
 mission, parameter and stream rate a check changed."""
 from __future__ import annotations
 
-import asyncio
 from dataclasses import dataclass, field
 from typing import Any, Awaitable, Callable
 
@@ -11,6 +10,9 @@ from ..link.mission_client import MissionDownload, MissionUpload
 from ..link.wire import AUTOPILOT_COMPID, MAV, MissionItem
 from ..profiles import AutopilotProfile
 from .probe import Probe
+
+
+RESTORE_ATTEMPTS = 3
 
 
 class CheckFailed(Exception):
@@ -44,6 +46,7 @@ class Options:
     flight: bool = False
     i_know_this_flies: bool = False
     timeout: float = 15.0          # mission seconds to wait for the first heartbeat
+    only: tuple[str, ...] = ()     # run only these groups or checks (all when empty)
 
 
 @dataclass
@@ -75,7 +78,10 @@ class Guard:
         for mtype in sorted(self.touched_missions):
             items = self.missions[mtype]
             what = f"{MISSION_TYPE_NAMES[mtype]} ({len(items)} items)"
-            up = await probe.run(MissionUpload(probe.sysid, AUTOPILOT_COMPID, items, mtype))
+            for _ in range(RESTORE_ATTEMPTS):       # a busy link is no reason to leave the vehicle changed
+                up = await probe.run(MissionUpload(probe.sysid, AUTOPILOT_COMPID, items, mtype))
+                if up.ok:
+                    break
             back = await probe.run(MissionDownload(probe.sysid, AUTOPILOT_COMPID, mtype)) if up.ok else None
             if up.ok and back is not None and back.ok and len(back.items) == len(items):
                 done.append(what)
@@ -128,6 +134,3 @@ async def set_param(probe: Probe, name: str, value: float, attempts: int = 3, wa
             return echo
     return None
 
-
-async def gather(*aws):
-    return await asyncio.gather(*aws)

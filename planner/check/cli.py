@@ -33,6 +33,21 @@ def _positive(text: str) -> float:
     return value
 
 
+GROUPS = ("heartbeat", "version", "telemetry", "command", "params", "mission", "capability", "flight")
+
+
+def _names(text: str) -> tuple[str, ...]:
+    from .runner import READ_ONLY
+    from .flight import CHECKS as FLIGHT
+    known = set(GROUPS) | {c.name for c in READ_ONLY + FLIGHT}
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in known]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown check or group {', '.join(unknown) or text!r} "
+                                         f"(groups: {', '.join(GROUPS)})")
+    return names
+
+
 def add_check_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "check",
@@ -51,6 +66,9 @@ def add_check_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--timeout", type=_positive, default=15.0, metavar="S",
                         help="seconds to wait for the vehicle's first heartbeat (default 15)")
     parser.add_argument("--json", type=Path, metavar="FILE", help="also write the results as JSON")
+    parser.add_argument("--only", metavar="NAMES", type=_names,
+                        help="comma-separated groups or checks to run, e.g. mission,params.list "
+                             "(groups: " + ", ".join(GROUPS) + ")")
     parser.add_argument("--flight", action="store_true",
                         help="also fly: arm, take off, a short mission, a mode change, land, disarm "
                              "(refused unless the vehicle is a simulator on the ground)")
@@ -65,7 +83,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     if args.i_know_this_flies and not args.flight:
         raise MavcoopError("--i-know-this-flies only makes sense with --flight")
     options = Options(flight=args.flight, i_know_this_flies=args.i_know_this_flies,
-                      timeout=args.timeout * args.speedup)
+                      timeout=args.timeout * args.speedup, only=args.only or ())
+    if args.only and "flight" in args.only and not args.flight:
+        raise MavcoopError("--only flight needs --flight")
     report = asyncio.run(run_checks(args.url, args.sysid, MissionClock(args.speedup), options))
     print(report.table())
     if args.json is not None:

@@ -14,14 +14,13 @@ from __future__ import annotations
 from ..errors import MavcoopError
 from ..link.command_client import CommandTransaction
 from ..link.wire import AUTOPILOT_COMPID, MAV, MissionItem
-from .base import Check, CheckFailed, Context
+from .base import Check, CheckFailed, Context, param_name
 from .heartbeat import mode_name
-from .mission import at, origin, upload
+from .mission import at, origin, remember_original, upload
 from .params import fetch_list
-from .base import param_name
 
 TAKEOFF_ALT = 30.0
-LEG = 200.0                 # metres of each mission leg
+LEG = 150.0                 # metres of each mission leg
 CLIMB_LIMIT = 120.0         # mission seconds for each step
 MISSION_LIMIT = 300.0
 LAND_LIMIT = 400.0
@@ -49,9 +48,21 @@ async def simulator_evidence(ctx: Context) -> str | None:
     return None
 
 
+def refusal(simulator: str | None, on_ground: bool, state: str, override: bool) -> str | None:
+    """Why --flight must not fly this vehicle, or None when it may."""
+    if override:
+        return None
+    if simulator is None:
+        return ("the vehicle does not say it is a simulator (no SIM_ parameter, no HIL flag in "
+                "its HEARTBEAT); --i-know-this-flies overrides")
+    if not on_ground:
+        return f"the vehicle is not disarmed on the ground ({state}); --i-know-this-flies overrides"
+    return None
+
+
 async def preflight(ctx: Context) -> None:
-    """Refuse --flight (MavcoopError, nothing sent that changes anything) unless
-    the vehicle is a simulator on the ground, or the user said it may fly."""
+    """Refuse --flight (MavcoopError, before anything is changed) unless the
+    vehicle is a simulator on the ground, or the user said it may fly."""
     probe = ctx.probe
     if ctx.profile is None:
         raise MavcoopError(f"refusing --flight: no planner autopilot profile for this vehicle "
@@ -63,15 +74,9 @@ async def preflight(ctx: Context) -> None:
                               or (s.landed_state == MAV.MAV_LANDED_STATE_UNDEFINED and abs(s.alt) < 2.0))
     why = await simulator_evidence(ctx)
     ctx.facts["simulator"] = why
-    if ctx.options.i_know_this_flies:
-        return
-    if why is None:
-        raise MavcoopError("refusing --flight: the vehicle does not say it is a simulator (no SIM_ "
-                           "parameter, no HIL flag in its HEARTBEAT); --i-know-this-flies overrides")
-    if not ground:
-        raise MavcoopError(f"refusing --flight: the vehicle is not on the ground and disarmed "
-                           f"(armed={s.armed}, landed_state={s.landed_state}, alt {s.alt:.1f} m); "
-                           f"--i-know-this-flies overrides")
+    reason = refusal(why, ground, _state_text(ctx), ctx.options.i_know_this_flies)
+    if reason is not None:
+        raise MavcoopError(f"refusing --flight: {reason}")
 
 
 def flight_mission(ctx: Context) -> list[MissionItem]:
@@ -113,6 +118,7 @@ async def _wait(ctx: Context, cond, limit: float, what: str) -> None:
 
 async def check_arm(ctx: Context) -> str:
     items = flight_mission(ctx)
+    await remember_original(ctx)
     out = await upload(ctx, items)
     if not out.ok:
         raise CheckFailed(f"flight mission upload failed: {out.detail}")
@@ -174,8 +180,6 @@ async def check_land(ctx: Context) -> str:
         return s.landed_state == MAV.MAV_LANDED_STATE_ON_GROUND and abs(s.alt) < 2.0
     await _wait(ctx, landed, LAND_LIMIT, "ON_GROUND below 2 m")
     names = [MAV.enums["MAV_LANDED_STATE"][x].name.removeprefix("MAV_LANDED_STATE_") for x in states]
-    if "LANDING" not in names and s.landed_state != MAV.MAV_LANDED_STATE_UNDEFINED:
-        pass   # a vehicle may go straight from IN_AIR to ON_GROUND between two reports
     return f"landed after {probe.clock.now() - t0:.0f} s ({' -> '.join(names)})"
 
 

@@ -95,6 +95,15 @@ async def download(ctx: Context, mtype: int = MISSION) -> TransferOutcome:
     return await ctx.probe.run(MissionDownload(ctx.probe.sysid, AUTOPILOT_COMPID, mtype))
 
 
+async def remember_original(ctx: Context, mtype: int = MISSION) -> None:
+    """Download the vehicle's own items of this type, once, so they can be put back."""
+    if mtype not in ctx.guard.missions:
+        out = await download(ctx, mtype)
+        if not out.ok:
+            raise CheckFailed(f"could not download the vehicle's own items to restore later: {out.detail}")
+        ctx.guard.missions[mtype] = out.items
+
+
 async def upload(ctx: Context, items, mtype: int = MISSION) -> TransferOutcome:
     ctx.guard.touch_mission(mtype)
     return await ctx.probe.run(MissionUpload(ctx.probe.sysid, AUTOPILOT_COMPID, items, mtype))
@@ -113,6 +122,31 @@ async def next_answer(ctx: Context, mtype: int = MISSION, timeout: float = STEP_
     mine = _for(gcs, mtype)
     return await ctx.probe.wait_for(
         lambda m: m.get_type() in REQUESTS + ("MISSION_ACK",) and mine(m), timeout)
+
+
+async def settle(ctx: Context, mtype: int = MISSION, quiet: float = 1.0, limit: float = 8.0) -> None:
+    """Let the late answers to an earlier exchange (a resend's duplicate ACK)
+    arrive before a scripted exchange starts, so they are not taken for its own."""
+    probe = ctx.probe
+    mine = _for(GCS_SYSID, mtype)
+    deadline = probe.clock.now() + limit
+    while probe.clock.now() < deadline:
+        late = await probe.wait_for(lambda m: m.get_type().startswith("MISSION_") and m.get_type() not in (
+            "MISSION_CURRENT", "MISSION_ITEM_REACHED") and mine(m), quiet)
+        if late is None:
+            return
+
+
+async def first_request(ctx: Context, mtype: int = MISSION, gcs: int = GCS_SYSID):
+    """The vehicle's answer to our MISSION_COUNT: its first request, or an error ACK
+    (an ACCEPTED ACK here can only be a late answer to an earlier transfer)."""
+    probe = ctx.probe
+    deadline = probe.clock.now() + STEP_TIMEOUT
+    while probe.clock.now() < deadline:
+        ans = await next_answer(ctx, mtype, timeout=max(deadline - probe.clock.now(), 0.01), gcs=gcs)
+        if ans is None or ans.get_type() != "MISSION_ACK" or ans.type != MAV.MAV_MISSION_ACCEPTED:
+            return ans
+    return None
 
 
 def item_msg(ctx: Context, items, seq: int, mtype: int = MISSION, seq_field: int | None = None):
@@ -159,6 +193,7 @@ async def put(ctx: Context, items, mtype: int = MISSION) -> None:
     out = await upload(ctx, items, mtype)
     if not out.ok:
         raise CheckFailed(f"could not set up the check: upload failed: {out.detail}")
+    await settle(ctx, mtype)
 
 
 def _requested(msgs) -> list[int]:
@@ -212,6 +247,7 @@ async def check_request_styles(ctx: Context) -> str:
     """Download with the deprecated MISSION_REQUEST: the answer is MISSION_ITEM
     (float degrees), as the spec says and ArduPilot and PX4 do."""
     items = test_mission(ctx)
+    await settle(ctx)
     probe = ctx.probe
     probe.send(MAV.MAVLink_mission_request_list_message(probe.sysid, AUTOPILOT_COMPID, MISSION))
     cnt = await probe.wait_for(lambda m: m.get_type() == "MISSION_COUNT" and _for(GCS_SYSID, MISSION)(m),
@@ -246,6 +282,7 @@ async def check_request_styles(ctx: Context) -> str:
 
 
 async def check_clear(ctx: Context) -> str:
+    await settle(ctx)
     probe = ctx.probe
     ctx.guard.touch_mission(MISSION)
     probe.send(count_msg(ctx, 0))
@@ -267,7 +304,7 @@ async def check_out_of_sequence(ctx: Context) -> str:
     await put(ctx, old)
     probe = ctx.probe
     probe.send(count_msg(ctx, len(new)))
-    req = await next_answer(ctx)
+    req = await first_request(ctx)
     if req is None or req.get_type() not in REQUESTS or req.seq != 0:
         raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
     probe.send(item_msg(ctx, new, 2))          # item 2 where item 0 was asked for
@@ -296,10 +333,11 @@ async def check_out_of_sequence(ctx: Context) -> str:
 
 async def check_duplicate_item(ctx: Context) -> str:
     items = test_mission(ctx, 2)
+    await settle(ctx)
     probe = ctx.probe
     ctx.guard.touch_mission(MISSION)
     probe.send(count_msg(ctx, len(items)))
-    req = await next_answer(ctx)
+    req = await first_request(ctx)
     if req is None or req.get_type() not in REQUESTS or req.seq != 0:
         raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
     probe.send(item_msg(ctx, items, 0))
@@ -318,6 +356,7 @@ async def check_duplicate_item(ctx: Context) -> str:
 async def check_duplicate_request(ctx: Context) -> str:
     """A GCS that asks for the same item twice (its answer was late) gets it twice, the same."""
     items = test_mission(ctx, 0)          # what mission.upload left on the vehicle
+    await settle(ctx)
     probe = ctx.probe
     probe.send(MAV.MAVLink_mission_request_list_message(probe.sysid, AUTOPILOT_COMPID, MISSION))
     cnt = await probe.wait_for(lambda m: m.get_type() == "MISSION_COUNT" and _for(GCS_SYSID, MISSION)(m),
@@ -342,17 +381,28 @@ async def check_duplicate_request(ctx: Context) -> str:
 
 async def _until_quiet(ctx: Context, limit: float) -> tuple[float, object | None, int]:
     """Wait until the vehicle stops asking for items (QUIET s without a request)
-    or ends the transfer with an ACK: (seconds it took, the ACK, re-requests seen)."""
+    or ends the transfer with an ACK: (seconds it took, the ACK, re-requests seen).
+    Quiet is measured on the vehicle's own clock when it sends one, so a vehicle
+    that is merely slow (a loaded simulator) is not taken for one that gave up."""
     probe = ctx.probe
-    t0 = probe.clock.now()
+    t0, v0 = probe.clock.now(), probe.vehicle_ms
+    last_t, last_v = t0, v0
     asked = 0
-    while probe.clock.now() - t0 < limit:
-        ans = await next_answer(ctx, timeout=QUIET)
+
+    def elapsed(since_t: float, since_v: int | None) -> float:
+        if since_v is not None and probe.vehicle_ms is not None:
+            return (probe.vehicle_ms - since_v) / 1000.0
+        return probe.clock.now() - since_t
+    while elapsed(t0, v0) < limit:
+        ans = await next_answer(ctx, timeout=0.5)
         if ans is None:
-            return probe.clock.now() - t0 - QUIET, None, asked
+            if elapsed(last_t, last_v) >= QUIET:
+                return elapsed(t0, v0) - QUIET, None, asked
+            continue
         if ans.get_type() == "MISSION_ACK":
-            return probe.clock.now() - t0, ans, asked
+            return elapsed(t0, v0), ans, asked
         asked += 1
+        last_t, last_v = probe.clock.now(), probe.vehicle_ms
     raise CheckFailed(f"the vehicle still asks for items {limit:g} s after the GCS went quiet "
                       f"({asked} requests): it never gives the transfer up")
 
@@ -362,7 +412,7 @@ async def check_cancel(ctx: Context) -> str:
     await put(ctx, old)
     probe = ctx.probe
     probe.send(count_msg(ctx, len(new)))
-    req = await next_answer(ctx)
+    req = await first_request(ctx)
     if req is None or req.get_type() not in REQUESTS:
         raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
     probe.send(item_msg(ctx, new, 0))
@@ -380,7 +430,7 @@ async def check_silent_client(ctx: Context) -> str:
     await put(ctx, old)
     probe = ctx.probe
     probe.send(count_msg(ctx, len(new)))
-    req = await next_answer(ctx)
+    req = await first_request(ctx)
     if req is None or req.get_type() not in REQUESTS:
         raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
     probe.send(item_msg(ctx, new, 0))
@@ -394,10 +444,11 @@ async def check_silent_client(ctx: Context) -> str:
 
 async def check_second_gcs(ctx: Context) -> str:
     mine, theirs = test_mission(ctx, 1), test_mission(ctx, 4)
+    await settle(ctx)
     probe = ctx.probe
     ctx.guard.touch_mission(MISSION)
     probe.send(count_msg(ctx, len(mine)))
-    req = await next_answer(ctx)
+    req = await first_request(ctx)
     if req is None or req.get_type() not in REQUESTS:
         raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
     mark = probe.mark()

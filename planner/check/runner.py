@@ -24,10 +24,13 @@ READ_ONLY: list[Check] = (heartbeat.CHECKS + version.CHECKS + telemetry.CHECKS +
 
 
 def checks_for(options: Options) -> list[Check]:
+    checks = list(READ_ONLY)
     if options.flight:
         from . import flight
-        return READ_ONLY + flight.CHECKS
-    return list(READ_ONLY)
+        checks += flight.CHECKS
+    if options.only:
+        checks = [c for c in checks if c.group in options.only or c.name in options.only]
+    return checks
 
 
 def _progress(text: str) -> None:
