@@ -44,8 +44,10 @@ def test_upload_then_download_roundtrip():
     assert out[0].get_type() == "MISSION_COUNT" and out[0].count == 4
     got = srv.handle(g.wire(mav.MAVLink_mission_request_int_message(1, 1, 0, 0)), 1.0)[0]
     assert got.get_type() == "MISSION_ITEM_INT" and got.x == HOME.x and got.z == 150.0   # seq 0 = home
-    got = srv.handle(g.wire(mav.MAVLink_mission_request_message(1, 1, 2, 0)), 1.0)[0]  # deprecated request
-    assert got.get_type() == "MISSION_ITEM_INT" and got.seq == 2 and got.x == items[2].x
+    # the deprecated request gets the deprecated MISSION_ITEM in float degrees, as ArduPilot's
+    # MissionItemProtocol::handle_mission_request answers it
+    got = srv.handle(g.wire(mav.MAVLink_mission_request_message(1, 1, 2, 0)), 1.0)[0]
+    assert got.get_type() == "MISSION_ITEM" and got.seq == 2 and abs(got.x - items[2].x * 1e-7) < 1e-5
 
 
 def test_lost_item_is_rerequested_after_1s():

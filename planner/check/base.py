@@ -77,7 +77,7 @@ class Guard:
         failed: list[str] = []
         for mtype in sorted(self.touched_missions):
             items = self.missions[mtype]
-            what = f"{MISSION_TYPE_NAMES[mtype]} ({len(items)} items)"
+            what = f"{MISSION_TYPE_NAMES[mtype]} ({len(items)} item{'' if len(items) == 1 else 's'})"
             for _ in range(RESTORE_ATTEMPTS):       # a busy link is no reason to leave the vehicle changed
                 up = await probe.run(MissionUpload(probe.sysid, AUTOPILOT_COMPID, items, mtype))
                 if up.ok:

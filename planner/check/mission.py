@@ -68,6 +68,10 @@ def test_mission(ctx: Context, variant: int = 0) -> tuple[MissionItem, ...]:
     return tuple([home, *body] if home_at_seq0(ctx) else body)
 
 
+def _num(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
 def differences(sent: tuple[MissionItem, ...], got: tuple[MissionItem, ...], skip_seq0: bool,
                 ignore_z: bool = False) -> list[str]:
     """Field-by-field differences, with the tolerance of each field's storage."""
@@ -87,7 +91,7 @@ def differences(sent: tuple[MissionItem, ...], got: tuple[MissionItem, ...], ski
         for name, va, vb, tol in checks:
             both_nan = isinstance(va, float) and isinstance(vb, float) and math.isnan(va) and math.isnan(vb)
             if not both_nan and not abs(va - vb) <= tol:
-                out.append(f"item {seq}: {name} sent {va:g} read back {vb:g}")
+                out.append(f"item {seq}: {name} sent {_num(va)} read back {_num(vb)}")
     return out
 
 
@@ -206,7 +210,8 @@ async def check_download(ctx: Context) -> str:
     if not out.ok:
         raise CheckFailed(f"download failed: {out.detail}")
     ctx.guard.missions[MISSION] = out.items
-    return f"{len(out.items)} items"
+    return f"{len(out.items)} item{'' if len(out.items) == 1 else 's'}" + (
+        " (seq 0 is home)" if home_at_seq0(ctx) else "")
 
 
 async def check_upload(ctx: Context) -> str:
