@@ -29,38 +29,45 @@ def _own(px4: bool):
     return OWN[1:] if px4 else OWN          # PX4: seq 0 is the first real item, no home
 
 
-def _give_own_mission(port: int, px4: bool) -> None:
-    assert transfer(port, SPEEDUP, MissionUpload(1, AUTOPILOT_COMPID, _own(px4))).ok
+def _give_own_mission(port: int, px4: bool, sysid: int = 1) -> None:
+    assert transfer(port, SPEEDUP, MissionUpload(sysid, AUTOPILOT_COMPID, _own(px4)), sysid).ok
     rally = [type(OWN_RALLY[0])(**{**OWN_RALLY[0].__dict__, "frame": MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT})]
-    assert transfer(port, SPEEDUP, MissionUpload(1, AUTOPILOT_COMPID, rally, MAV.MAV_MISSION_TYPE_RALLY)).ok
+    assert transfer(port, SPEEDUP, MissionUpload(sysid, AUTOPILOT_COMPID, rally, MAV.MAV_MISSION_TYPE_RALLY),
+                    sysid).ok
 
 
-def _assert_own_mission_kept(port: int, px4: bool) -> None:
-    back = transfer(port, SPEEDUP, MissionDownload(1, AUTOPILOT_COMPID))
+def _assert_own_mission_kept(port: int, px4: bool, sysid: int = 1) -> None:
+    back = transfer(port, SPEEDUP, MissionDownload(sysid, AUTOPILOT_COMPID), sysid)
     assert back.ok, back.detail
     want = _own(px4)
     got = list(back.items)
     assert len(got) == len(want)
     start = 0 if px4 else 1                  # ArduPilot: seq 0 is the vehicle's home
     assert [(i.command, i.x, i.y, i.z) for i in got[start:]] == [(i.command, i.x, i.y, i.z) for i in want[start:]]
-    rally = transfer(port, SPEEDUP, MissionDownload(1, AUTOPILOT_COMPID, MAV.MAV_MISSION_TYPE_RALLY))
+    rally = transfer(port, SPEEDUP, MissionDownload(sysid, AUTOPILOT_COMPID, MAV.MAV_MISSION_TYPE_RALLY), sysid)
     assert rally.ok and [(i.x, i.y, i.z) for i in rally.items] == [(i.x, i.y, i.z) for i in OWN_RALLY]
 
 
-@pytest.mark.parametrize("vehicle", ["plane", "copter:px4"])
-def test_builtin_sitl_passes_every_read_only_check(processes, tmp_path, vehicle):
-    px4 = vehicle.endswith(":px4")
-    _, port = start_sitl(processes, SPEEDUP, "--vehicle", vehicle)
-    _give_own_mission(port, px4)
-    rc, out, err, report = finish(start_check(processes, port, SPEEDUP, tmp_path / "r.json"), tmp_path / "r.json")
+# the PX4 one is the second of two vehicles on one link: the checker talks to --sysid 2 only
+@pytest.mark.parametrize("vehicles, sysid", [(["plane"], 1), (["plane", "copter:px4"], 2)])
+def test_builtin_sitl_passes_every_read_only_check(processes, tmp_path, vehicles, sysid):
+    px4 = vehicles[sysid - 1].endswith(":px4")
+    _, port = start_sitl(processes, SPEEDUP, *[a for v in vehicles for a in ("--vehicle", v)])
+    _give_own_mission(port, px4, sysid)
+    if sysid != 1:
+        _give_own_mission(port, False, 1)
+    checker = start_check(processes, port, SPEEDUP, tmp_path / "r.json", "--sysid", str(sysid))
+    rc, out, err, report = finish(checker, tmp_path / "r.json")
     assert rc == 0, out + err
     got = statuses(report)
     assert list(got) == [c.name for c in READ_ONLY]          # read-only by default: no flight checks
     assert set(got.values()) == {"PASS"}, {n: s for n, s in got.items() if s != "PASS"}
-    assert report["ok"] and not report["interrupted"]
-    assert "PX4" in report["vehicle"] if px4 else "ArduPlane" in report["vehicle"]
+    assert report["ok"] and not report["interrupted"] and report["sysid"] == sysid
+    assert ("PX4" if px4 else "ArduPlane") in report["vehicle"]
     assert "0 failed, 0 skipped" in out and "restored: mission" in out
-    _assert_own_mission_kept(port, px4)
+    _assert_own_mission_kept(port, px4, sysid)
+    if sysid != 1:
+        _assert_own_mission_kept(port, False, 1)             # the other vehicle was not touched
 
 
 @pytest.mark.parametrize("vehicle, sig", [("plane", signal.SIGTERM), ("copter:px4", signal.SIGINT)])

@@ -122,7 +122,7 @@ def param_name(msg) -> str:
     return pid.rstrip("\x00")
 
 
-async def set_param(probe: Probe, name: str, value: float, attempts: int = 3, wait: float = 1.5):
+async def set_param(probe: Probe, name: str, value: float, attempts: int = 3, wait: float = 3.0):
     """PARAM_SET and wait for the echoed PARAM_VALUE carrying `value` (resent
     as QGroundControl does when the echo is lost); the echo or None."""
     for _ in range(attempts):

@@ -54,19 +54,24 @@ async def check_long_and_int(ctx: Context) -> str:
     return f"REQUEST_MESSAGE answered {long_out.result.name} as COMMAND_LONG and as COMMAND_INT"
 
 
-async def _send_and_count(ctx: Context, confirmations: tuple[int, ...], window: float = 2.0):
+async def _send_and_count(ctx: Context, confirmations: tuple[int, ...], wait: float = 8.0,
+                          after: float = 1.0):
     """Send REQUEST_MESSAGE(AUTOPILOT_VERSION) once per confirmation value, back to
-    back; returns (ACK results, AUTOPILOT_VERSION messages) within `window`."""
+    back; wait for an ACK to each (at most `wait`), then `after` more for late
+    executions; returns (ACK results, AUTOPILOT_VERSION messages)."""
     probe = ctx.probe
     mark = probe.mark()
     for conf in confirmations:
         probe.send(MAV.MAVLink_command_long_message(probe.sysid, AUTOPILOT_COMPID, MAV.MAV_CMD_REQUEST_MESSAGE,
                                                     conf, VERSION, 0, 0, 0, 0, 0, 0))
-    await probe.clock.sleep(window)
-    acks = probe.since(mark, lambda m: m.get_type() == "COMMAND_ACK" and m.command == MAV.MAV_CMD_REQUEST_MESSAGE
-                       and m.target_system in (0, GCS_SYSID))
+
+    def acks() -> list:
+        return probe.since(mark, lambda m: m.get_type() == "COMMAND_ACK"
+                           and m.command == MAV.MAV_CMD_REQUEST_MESSAGE and m.target_system in (0, GCS_SYSID))
+    await probe.until(lambda: len(acks()) >= len(confirmations), wait)
+    await probe.clock.sleep(after)
     versions = probe.since(mark, lambda m: m.get_type() == "AUTOPILOT_VERSION")
-    return [a.result for a in acks], versions
+    return [a.result for a in acks()], versions
 
 
 async def check_duplicate(ctx: Context) -> str:

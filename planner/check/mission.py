@@ -26,7 +26,7 @@ from .probe import SECOND_GCS_SYSID, describe
 MISSION, FENCE, RALLY = (MAV.MAV_MISSION_TYPE_MISSION, MAV.MAV_MISSION_TYPE_FENCE,
                          MAV.MAV_MISSION_TYPE_RALLY)
 REQUESTS = ("MISSION_REQUEST_INT", "MISSION_REQUEST")
-STEP_TIMEOUT = 4.0      # mission s for the vehicle's next request (ArduPilot re-requests after 1 s)
+STEP_TIMEOUT = 8.0      # mission s for the vehicle's next answer (ArduPilot re-requests after 1 s)
 GIVE_UP_WAIT = 20.0     # mission s for a vehicle to abandon a silent upload (ArduPilot 8 s, PX4 5 s)
 QUIET = 2.5             # mission s without a request = the vehicle stopped asking
 # frames that mean the same in MISSION_ITEM_INT (the *_INT ones are deprecated aliases)
@@ -128,7 +128,7 @@ async def next_answer(ctx: Context, mtype: int = MISSION, timeout: float = STEP_
         lambda m: m.get_type() in REQUESTS + ("MISSION_ACK",) and mine(m), timeout)
 
 
-async def settle(ctx: Context, mtype: int = MISSION, quiet: float = 1.0, limit: float = 8.0) -> None:
+async def settle(ctx: Context, mtype: int = MISSION, quiet: float = 0.5, limit: float = 8.0) -> None:
     """Let the late answers to an earlier exchange (a resend's duplicate ACK)
     arrive before a scripted exchange starts, so they are not taken for its own."""
     probe = ctx.probe
@@ -151,6 +151,17 @@ async def first_request(ctx: Context, mtype: int = MISSION, gcs: int = GCS_SYSID
         if ans is None or ans.get_type() != "MISSION_ACK" or ans.type != MAV.MAV_MISSION_ACCEPTED:
             return ans
     return None
+
+
+async def wait_request(ctx: Context, items, seq: int, mtype: int = MISSION):
+    """The vehicle's request for item `seq` (or anything else but an earlier item).
+    A request for an earlier item is the vehicle's retry crossing our answer on
+    the wire: it is answered again, as any client does."""
+    while True:
+        ans = await next_answer(ctx, mtype)
+        if ans is None or ans.get_type() not in REQUESTS or ans.seq >= seq:
+            return ans
+        ctx.probe.send(item_msg(ctx, items, ans.seq, mtype))
 
 
 def item_msg(ctx: Context, items, seq: int, mtype: int = MISSION, seq_field: int | None = None):
@@ -265,7 +276,7 @@ async def check_request_styles(ctx: Context) -> str:
         for _ in range(3):
             probe.send(MAV.MAVLink_mission_request_message(probe.sysid, AUTOPILOT_COMPID, seq, MISSION))
             got = await probe.wait_for(lambda m: m.get_type() in ("MISSION_ITEM", "MISSION_ITEM_INT")
-                                       and m.seq == seq and _for(GCS_SYSID, MISSION)(m), 1.5)
+                                       and m.seq == seq and _for(GCS_SYSID, MISSION)(m), 3.0)
             if got is not None:
                 break
         if got is None:
@@ -346,7 +357,7 @@ async def check_duplicate_item(ctx: Context) -> str:
     if req is None or req.get_type() not in REQUESTS or req.seq != 0:
         raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
     probe.send(item_msg(ctx, items, 0))
-    req = await next_answer(ctx)
+    req = await wait_request(ctx, items, 1)
     if req is None or req.get_type() not in REQUESTS or req.seq != 1:
         raise CheckFailed(f"item 0 answered {describe(req) if req else 'nothing'}")
     probe.send(item_msg(ctx, items, 0))          # item 0 again
@@ -421,7 +432,7 @@ async def check_cancel(ctx: Context) -> str:
     if req is None or req.get_type() not in REQUESTS:
         raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
     probe.send(item_msg(ctx, new, 0))
-    await next_answer(ctx)
+    await wait_request(ctx, new, 1)
     probe.send(MAV.MAVLink_mission_ack_message(probe.sysid, AUTOPILOT_COMPID,
                                                MAV.MAV_MISSION_OPERATION_CANCELLED, MISSION))
     took, ack, asked = await _until_quiet(ctx, GIVE_UP_WAIT)

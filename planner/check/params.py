@@ -28,9 +28,11 @@ async def fetch_list(ctx: Context) -> tuple[list, dict[int, object]]:
         return False
     probe.send(MAV.MAVLink_param_request_list_message(probe.sysid, AUTOPILOT_COMPID))
     t0 = probe.clock.now()
-    while probe.clock.now() - t0 < LIST_LIMIT:
+    def complete() -> bool:
+        return bool(got) and len({m.param_index for m in got}) >= got[-1].param_count
+    while probe.clock.now() - t0 < LIST_LIMIT and not complete():
         before = len(got)
-        await probe.wait_for(note, QUIET)
+        await probe.wait_for(lambda m: note(m) or complete(), QUIET)
         if len(got) == before:
             break
     by_index = {m.param_index: m for m in got}
@@ -94,7 +96,7 @@ async def _read(ctx: Context, name: str = "", index: int = -1):
     for _ in range(3):
         probe.send(MAV.MAVLink_param_request_read_message(probe.sysid, AUTOPILOT_COMPID, name.encode(), index))
         m = await probe.wait_for(lambda m: m.get_type() == "PARAM_VALUE" and (
-            param_name(m) == name if name else m.param_index == index), 1.5)
+            param_name(m) == name if name else m.param_index == index), 3.0)
         if m is not None:
             return m
     return None

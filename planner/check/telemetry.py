@@ -16,12 +16,16 @@ LISTEN = 5.0              # mission s of listening before asking for what is mis
 PROBED = MAV.MAVLINK_MSG_ID_SYSTEM_TIME   # carries time_boot_ms: the vehicle's own clock
 ASKED_HZ = 4.0
 TOLERANCE = 0.25          # relative
-MEASURE = 6.0             # mission s
+MEASURE = 4.0             # mission s (16 intervals at 4 Hz)
 
 
 async def check_streams(ctx: Context) -> str:
     probe = ctx.probe
-    seen = {m.get_type() for m in await probe.collect(lambda m: m.get_srcComponent() == AUTOPILOT_COMPID, LISTEN)}
+    heard = probe.now() - (probe.log[0].t if probe.log else probe.now())
+    if heard < LISTEN:                        # what came since the connection counts too
+        await probe.clock.sleep(LISTEN - heard)
+    seen = {e.msg.get_type() for e in probe.log
+            if e.direction == "<-" and e.msg.get_srcComponent() == AUTOPILOT_COMPID}
     missing = [n for n in NEEDED if n not in seen]
     requested, absent = [], []
     for name in missing:
@@ -60,7 +64,7 @@ async def check_interval(ctx: Context) -> str:
     out = await _interval(ctx, PROBED, 1e6 / ASKED_HZ)
     if not out.ok:
         raise CheckFailed(f"SET_MESSAGE_INTERVAL({name}, {1e6 / ASKED_HZ:g} us): {out}")
-    await probe.collect(ours, 1.0)          # let the new rate settle
+    await probe.collect(ours, 0.5)          # let the new rate settle
     hz, span = _rate(await probe.collect(ours, MEASURE))
     if abs(hz - ASKED_HZ) > TOLERANCE * ASKED_HZ:
         raise CheckFailed(f"asked {name} at {ASKED_HZ:g} Hz, got {hz:.2f} Hz over {span:.1f} s "
