@@ -37,3 +37,19 @@ def test_flight_is_refused_unless_a_simulator_on_the_ground():
     assert "not disarmed on the ground" in refusal("SIM_SPEEDUP", False, "armed", override=False)
     assert refusal("SIM_SPEEDUP", True, "", override=False) is None
     assert refusal(None, False, "armed", override=True) is None
+
+
+def test_flight_on_an_armed_vehicle_is_refused_before_anything_changes(processes, tmp_path):
+    from planner.link.command_client import CommandTransaction
+    from planner.link.mission_client import MissionDownload
+    from planner.link.wire import AUTOPILOT_COMPID, MAV
+
+    from .check_support import transfer
+    _, port = start_sitl(processes, SPEEDUP, "--vehicle", "copter")
+    assert transfer(port, SPEEDUP, CommandTransaction(1, AUTOPILOT_COMPID, MAV.MAV_CMD_COMPONENT_ARM_DISARM, (1,))).ok
+    rc, out, err, report = finish(start_check(processes, port, SPEEDUP, tmp_path / "r.json", "--flight"),
+                                  tmp_path / "r.json", timeout=60)
+    assert rc == 2 and "refusing --flight: the vehicle is not disarmed on the ground" in err, out + err
+    assert report == {} and "Traceback" not in err
+    back = transfer(port, SPEEDUP, MissionDownload(1, AUTOPILOT_COMPID))
+    assert back.ok and len(back.items) == 1          # home only: no flight mission was uploaded

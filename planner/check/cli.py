@@ -23,16 +23,6 @@ def _sysid(text: str) -> int:
     return value
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return value
-
-
 GROUPS = ("heartbeat", "version", "telemetry", "command", "params", "mission", "capability", "flight")
 
 
@@ -49,6 +39,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def add_check_parser(subparsers: argparse._SubParsersAction) -> None:
+    from ..cli import _positive      # the planner's own number check (planner.cli imports this module)
     parser = subparsers.add_parser(
         "check",
         help="check that a vehicle speaks the MAVLink microservices the planner relies on",
