@@ -53,3 +53,12 @@ def test_flight_on_an_armed_vehicle_is_refused_before_anything_changes(processes
     assert report == {} and "Traceback" not in err
     back = transfer(port, SPEEDUP, MissionDownload(1, AUTOPILOT_COMPID))
     assert back.ok and len(back.items) == 1          # home only: no flight mission was uploaded
+    # read-only on an armed vehicle: what would change it is skipped, the rest still checked
+    rc, out, err, report = finish(start_check(processes, port, SPEEDUP, tmp_path / "r2.json", "--only",
+                                              "params,mission"), tmp_path / "r2.json", timeout=60)
+    got = statuses(report)
+    assert rc == 0 and got["params.list"] == "PASS" and got["mission.download"] == "PASS", out + err
+    skipped = {c["name"]: c["summary"] for c in report["checks"] if c["status"] == "SKIP"}
+    assert skipped["params.set"] == "the vehicle is armed: not changing its parameters"
+    assert skipped["mission.upload"] == "the vehicle is armed: not changing its mission"
+    assert "FAIL" not in got.values() and report["restored"] == []

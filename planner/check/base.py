@@ -115,6 +115,18 @@ class Context:
     facts: dict[str, Any] = field(default_factory=dict)   # what one check learnt for the next
 
 
+def may_change(ctx: Context, what: str) -> None:
+    """A read-only run changes nothing on an armed vehicle, not even for a moment:
+    a mission uploaded in flight is flown at once, a fence may breach."""
+    if ctx.probe.state.armed and not ctx.options.flight:
+        raise CheckSkipped(f"the vehicle is armed: not changing its {what}")
+
+
+def touch_mission(ctx: Context, mission_type: int) -> None:
+    may_change(ctx, MISSION_TYPE_NAMES[mission_type])
+    ctx.guard.touch_mission(mission_type)
+
+
 def param_name(msg) -> str:
     pid = msg.param_id
     if isinstance(pid, (bytes, bytearray)):

@@ -127,16 +127,18 @@ async def check_arm(ctx: Context) -> str:
     await _commands(ctx, launch[:arm_at + 1], "arming")
     ctx.facts["after_arm"] = launch[arm_at + 1:]
     s = ctx.probe.state
-    await _wait(ctx, lambda: s.armed and s.system_status == MAV.MAV_STATE_ACTIVE, 10.0,
-                "armed with system_status ACTIVE")
+    # ArduPilot keeps system_status STANDBY while armed on the ground, PX4 says ACTIVE
+    await _wait(ctx, lambda: s.armed and s.system_status in (MAV.MAV_STATE_STANDBY, MAV.MAV_STATE_ACTIVE),
+                10.0, "armed (system_status STANDBY or ACTIVE)")
     return f"{len(items)}-item mission uploaded; armed: {_state_text(ctx)}"
 
 
 async def check_takeoff(ctx: Context) -> str:
     await _commands(ctx, ctx.facts.get("after_arm", []), "takeoff")
     s = ctx.probe.state
-    await _wait(ctx, lambda: s.landed_state in FLYING and s.alt >= 0.8 * TAKEOFF_ALT, CLIMB_LIMIT,
-                f"in the air above {0.8 * TAKEOFF_ALT:.0f} m")
+    await _wait(ctx, lambda: s.landed_state in FLYING and s.alt >= 0.8 * TAKEOFF_ALT
+                and s.system_status == MAV.MAV_STATE_ACTIVE, CLIMB_LIMIT,
+                f"in the air above {0.8 * TAKEOFF_ALT:.0f} m, system_status ACTIVE")
     if ctx.profile.climbs_before_mission:
         await _commands(ctx, ctx.profile.start_mission(ctx.probe.sysid, ctx.profile.first_item()),
                         "mission start")

@@ -10,7 +10,10 @@ from .base import Check, CheckFailed, Context
 
 WINDOW = 6.0                  # mission seconds of heartbeats to look at
 RATE_RANGE = (0.6, 2.0)       # Hz; the spec says 1 Hz, GCSs call a link lost after 3-5 s
-ARMED_STATES = {MAV.MAV_STATE_ACTIVE, MAV.MAV_STATE_CRITICAL, MAV.MAV_STATE_EMERGENCY}
+# armed while booting or powering off cannot be; armed on the ground is STANDBY on ArduPilot
+# (Plane: ACTIVE only when is_flying(), Copter: STANDBY while land_complete), ACTIVE on PX4
+NOT_ARMED_STATES = {MAV.MAV_STATE_UNINIT, MAV.MAV_STATE_BOOT, MAV.MAV_STATE_CALIBRATING,
+                    MAV.MAV_STATE_POWEROFF}
 NOT_VEHICLES = {MAV.MAV_TYPE_GCS, MAV.MAV_TYPE_ONBOARD_CONTROLLER, MAV.MAV_TYPE_GIMBAL,
                 MAV.MAV_TYPE_ADSB, MAV.MAV_TYPE_CAMERA}
 
@@ -100,7 +103,7 @@ async def check_consistency(ctx: Context) -> str:
         if (hb.type, hb.autopilot) != (first.type, first.autopilot):
             problems.append(f"t={t:.2f}s type/autopilot changed to {hb.type}/{hb.autopilot}")
         armed = bool(hb.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
-        if armed and hb.system_status not in ARMED_STATES:
+        if armed and hb.system_status in NOT_ARMED_STATES:
             problems.append(f"t={t:.2f}s armed but system_status "
                             f"{enum_name('MAV_STATE', hb.system_status)}")
         if not armed and hb.system_status == MAV.MAV_STATE_ACTIVE:

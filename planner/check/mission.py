@@ -20,7 +20,7 @@ from dataclasses import replace
 from ..geo import GeoOrigin
 from ..link.mission_client import MissionDownload, MissionUpload, TransferOutcome
 from ..link.wire import AUTOPILOT_COMPID, GCS_SYSID, MAV, MissionItem, enum_name
-from .base import Check, CheckFailed, CheckSkipped, Context
+from .base import Check, CheckFailed, CheckSkipped, Context, touch_mission
 from .probe import SECOND_GCS_SYSID, describe
 
 MISSION, FENCE, RALLY = (MAV.MAV_MISSION_TYPE_MISSION, MAV.MAV_MISSION_TYPE_FENCE,
@@ -109,7 +109,7 @@ async def remember_original(ctx: Context, mtype: int = MISSION) -> None:
 
 
 async def upload(ctx: Context, items, mtype: int = MISSION) -> TransferOutcome:
-    ctx.guard.touch_mission(mtype)
+    touch_mission(ctx, mtype)
     return await ctx.probe.run(MissionUpload(ctx.probe.sysid, AUTOPILOT_COMPID, items, mtype))
 
 
@@ -300,7 +300,7 @@ async def check_request_styles(ctx: Context) -> str:
 async def check_clear(ctx: Context) -> str:
     await settle(ctx)
     probe = ctx.probe
-    ctx.guard.touch_mission(MISSION)
+    touch_mission(ctx, MISSION)
     probe.send(count_msg(ctx, 0))
     ack = await probe.wait_for(lambda m: m.get_type() == "MISSION_ACK" and _for(GCS_SYSID, MISSION)(m),
                                STEP_TIMEOUT)
@@ -351,7 +351,7 @@ async def check_duplicate_item(ctx: Context) -> str:
     items = test_mission(ctx, 2)
     await settle(ctx)
     probe = ctx.probe
-    ctx.guard.touch_mission(MISSION)
+    touch_mission(ctx, MISSION)
     probe.send(count_msg(ctx, len(items)))
     req = await first_request(ctx)
     if req is None or req.get_type() not in REQUESTS or req.seq != 0:
@@ -462,7 +462,7 @@ async def check_second_gcs(ctx: Context) -> str:
     mine, theirs = test_mission(ctx, 1), test_mission(ctx, 4)
     await settle(ctx)
     probe = ctx.probe
-    ctx.guard.touch_mission(MISSION)
+    touch_mission(ctx, MISSION)
     probe.send(count_msg(ctx, len(mine)))
     req = await first_request(ctx)
     if req is None or req.get_type() not in REQUESTS:

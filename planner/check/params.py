@@ -8,7 +8,7 @@ that a vehicle on the ground is unaffected even for the instant it is set."""
 from __future__ import annotations
 
 from ..link.wire import AUTOPILOT_COMPID, MAV
-from .base import Check, CheckFailed, CheckSkipped, Context, param_name, set_param
+from .base import Check, CheckFailed, CheckSkipped, Context, may_change, param_name, set_param
 
 QUIET = 2.0            # mission s without a PARAM_VALUE: the list has ended
 LIST_LIMIT = 120.0     # mission s for a whole list (ArduPilot has ~1000 over a radio)
@@ -127,6 +127,7 @@ async def check_set(ctx: Context) -> str:
     name = next((n for n in HARMLESS if n in params and params[n][1] == MAV.MAV_PARAM_TYPE_REAL32), None)
     if name is None:
         raise CheckSkipped(f"none of the parameters known to be harmless to change ({', '.join(HARMLESS)})")
+    may_change(ctx, "parameters")
     original = params[name][0]
     ctx.guard.params[name] = original
     new = original + 0.5

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from ..link.command_client import CommandTransaction
 from ..link.wire import AUTOPILOT_COMPID, MAV
-from .base import Check, CheckFailed, Context
+from .base import Check, CheckFailed, Context, may_change
 from .version import request_message
 
 NEEDED = ("HEARTBEAT", "SYS_STATUS", "GLOBAL_POSITION_INT", "ATTITUDE", "GPS_RAW_INT", "VFR_HUD",
@@ -60,6 +60,7 @@ async def check_interval(ctx: Context) -> str:
     def ours(m) -> bool:
         return m.get_type() == name and m.get_srcComponent() == AUTOPILOT_COMPID
     before, _ = _rate(await probe.collect(ours, MEASURE / 2))
+    may_change(ctx, "stream rates")
     ctx.guard.intervals.add(PROBED)
     out = await _interval(ctx, PROBED, 1e6 / ASKED_HZ)
     if not out.ok:

@@ -73,10 +73,11 @@ async def check_command_int(ctx: Context) -> str:
 async def check_mavlink2(ctx: Context) -> str:
     _claimed(ctx, "MAVLINK2")
     frames = [e.msg for e in ctx.probe.log if e.direction == "<-" and e.msg.get_srcComponent() == AUTOPILOT_COMPID]
-    v1 = [m for m in frames if m.get_msgbuf()[:1] != b"\xfd"]
+    v1 = [e for e in ctx.probe.log if e.direction == "<-" and e.msg.get_srcComponent() == AUTOPILOT_COMPID
+          and e.msg.get_msgbuf()[:1] != b"\xfd"]
     if v1:
-        raise CheckFailed(f"MAVLINK2 claimed, but {len(v1)} of {len(frames)} frames were MAVLink 1 "
-                          f"(first: {v1[0].get_type()})")
+        raise CheckFailed(f"MAVLINK2 claimed, but {len(v1)} of {len(frames)} frames were MAVLink 1",
+                          [f"t={e.t:8.3f}s  <- {e.msg.get_type()} in a MAVLink 1 frame" for e in v1[:8]])
     return f"backed: all {len(frames)} frames from the autopilot were MAVLink 2"
 
 
