@@ -104,3 +104,25 @@ def test_runner_reports_each_fault_once_and_skips_what_depends_on_it():
     assert got["g.na"] == (Status.SKIP, "not claimed")
     assert got["g.bug"] == (Status.FAIL, "checker error: ZeroDivisionError: oops")
     assert got["g.fine"] == (Status.PASS, "fine")
+
+
+def test_the_checker_clock_never_runs_ahead_of_a_lagging_vehicle():
+    from planner.check import vclock
+
+    class Clock(vclock.VehicleHeldClock):
+        t_wall = 100.0
+        wall = staticmethod(lambda: Clock.t_wall)
+    c = Clock(speedup=10.0)
+    Clock.t_wall += 0.1
+    assert abs(c.now() - 1.0) < 1e-9             # 0.1 s wall at 10x: unheld, like a MissionClock
+    c.observe(5_000)                             # the vehicle says it is at 5 s: that is now 1.0
+    Clock.t_wall += 1.0                          # 10 s of mission time pass by the wall clock...
+    assert abs(c.now() - (1.0 + vclock.SLACK)) < 1e-9   # ...but the vehicle was silent: held
+    c.observe(5_500)                             # it lived 0.5 s meanwhile
+    Clock.t_wall += 1.0
+    assert abs(c.now() - (1.5 + vclock.SLACK)) < 1e-9
+    Clock.t_wall += vclock.UNHELD_WALL           # silent for good (a dead link): no longer held
+    assert c.now() > 1.5 + vclock.SLACK + 10
+    before = c.now()
+    c.observe(1_000)                             # rebooted: time_boot_ms went back; never backwards here
+    assert c.now() >= before

@@ -5,10 +5,10 @@ import argparse
 import asyncio
 from pathlib import Path
 
-from ..clock import MissionClock
 from ..errors import MavcoopError
 from ..link.transport import parse_connection
 from .base import Options
+from .vclock import VehicleHeldClock
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -77,7 +77,7 @@ def cmd_check(args: argparse.Namespace) -> int:
                       timeout=args.timeout * args.speedup, only=args.only or ())
     if args.only and "flight" in args.only and not args.flight:
         raise MavcoopError("--only flight needs --flight")
-    report = asyncio.run(run_checks(args.url, args.sysid, MissionClock(args.speedup), options))
+    report = asyncio.run(run_checks(args.url, args.sysid, VehicleHeldClock(args.speedup), options))
     print(report.table())
     if args.json is not None:
         report.write_json(args.json)

@@ -43,7 +43,7 @@ async def fetch_list(ctx: Context) -> tuple[list, dict[int, object]]:
             missing = [i for i in range(total) if i not in by_index]
             for i in missing[:50]:
                 probe.send(MAV.MAVLink_param_request_read_message(probe.sysid, AUTOPILOT_COMPID, b"", i))
-                m = await probe.wait_for(lambda m: m.get_type() == "PARAM_VALUE" and m.param_index == i, 1.0)
+                m = await probe.wait_for(lambda m: m.get_type() == "PARAM_VALUE" and m.param_index == i, 2.0)
                 if m is not None:
                     got.append(m)
                     by_index[i] = m

@@ -18,6 +18,7 @@ from ..geo import GeoOrigin
 from ..link.hub import Hub
 from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import GCS_COMPID, MAV
+from .vclock import VehicleHeldClock
 
 SECOND_GCS_SYSID = 254          # a second ground station, e.g. QGroundControl on another PC
 QUIET = {"ATTITUDE", "VFR_HUD", "GLOBAL_POSITION_INT", "GPS_RAW_INT", "SYS_STATUS", "SYSTEM_TIME",
@@ -111,6 +112,8 @@ class Probe:
         if ms is not None and msg.get_srcComponent() == 1 and kind in (
                 "SYSTEM_TIME", "ATTITUDE", "GLOBAL_POSITION_INT"):
             self.vehicle_ms = ms
+            if isinstance(self.clock, VehicleHeldClock):
+                self.clock.observe(ms)
         for pred, fut in list(self._waiters):
             if not fut.done() and pred(msg):
                 fut.set_result(msg)
@@ -122,11 +125,15 @@ class Probe:
         entry = (pred, fut)
         self._waiters.append(entry)
         try:
+            if isinstance(self.clock, VehicleHeldClock):
+                return fut.result() if await self.clock.wait(fut, timeout) else None
             return await asyncio.wait_for(fut, self.clock.to_wall(timeout))
         except asyncio.TimeoutError:
             return None
         finally:
             self._waiters.remove(entry)
+            if not fut.done():
+                fut.cancel()
 
     async def collect(self, pred: Callable[[Any], bool], duration: float) -> list:
         """Every message for which `pred` holds during `duration` mission seconds."""
