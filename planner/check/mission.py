@@ -8,9 +8,9 @@ first and uploaded back at the end, whatever happens in between.
 
 Real autopilots differ, and every check accepts what the spec allows:
 ArduPilot answers an item out of sequence with MISSION_ACK INVALID_SEQUENCE
-but keeps the transfer open (MissionItemProtocol::handle_mission_item) and
+but keeps the transfer open (MissionItemProtocol::handle_mission_item), and
 has no handler for a GCS's cancelling MISSION_ACK during an upload (it times
-out after 8 s); the SITL and PX4 re-request instead.
+out after 8 s); the built-in SITL re-requests the expected item instead.
 """
 from __future__ import annotations
 
