@@ -10,7 +10,6 @@ from pathlib import Path
 
 from planner.clock import MissionClock
 from planner.link.hub import Hub
-from planner.link.wire import AUTOPILOT_COMPID
 
 from .support import Processes, free_udp_port
 
@@ -61,5 +60,3 @@ def wp(lat: float, lon: float, alt: float, command: int = 16):
     from planner.link.wire import MissionItem
     return MissionItem(command=command, x=round(lat * 1e7), y=round(lon * 1e7), z=alt)
 
-
-__all__ = ["AUTOPILOT_COMPID", "start_sitl", "start_check", "finish", "statuses", "transfer", "wp"]

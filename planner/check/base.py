@@ -6,11 +6,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Awaitable, Callable
 
+from ..link.command_client import CommandTransaction
 from ..link.mission_client import MissionDownload, MissionUpload
 from ..link.wire import AUTOPILOT_COMPID, MAV, MissionItem
 from ..profiles import AutopilotProfile
 from .probe import Probe
-
 
 RESTORE_ATTEMPTS = 3
 
@@ -93,7 +93,6 @@ class Guard:
             (done if echo is not None else failed).append(f"parameter {name} = {value:g}")
         self.params.clear()
         for msgid in sorted(self.intervals):
-            from ..link.command_client import CommandTransaction
             out = await probe.run(CommandTransaction(probe.sysid, AUTOPILOT_COMPID,
                                                      MAV.MAV_CMD_SET_MESSAGE_INTERVAL, (msgid, 0)))
             name = MAV.mavlink_map[msgid].msgname if msgid in MAV.mavlink_map else str(msgid)

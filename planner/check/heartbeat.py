@@ -46,7 +46,7 @@ async def check_compid(ctx: Context) -> str:
                           f"(heartbeats from compids {comps}); GCSs only create a vehicle "
                           f"from an autopilot at compid 1")
     others = [c for c in comps if c != AUTOPILOT_COMPID]
-    return f"autopilot heartbeats from compid 1" + (f"; other components {others}" if others else "")
+    return "autopilot heartbeats from compid 1" + (f"; other components {others}" if others else "")
 
 
 async def check_rate(ctx: Context) -> str:

@@ -15,7 +15,6 @@ out after 8 s); the built-in SITL re-requests the expected item instead.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 from ..geo import GeoOrigin
 from ..link.mission_client import MissionDownload, MissionUpload, TransferOutcome
