@@ -17,8 +17,9 @@ from ..link.wire import AUTOPILOT_COMPID, MAV, MissionItem
 from .base import Check, CheckFailed, Context, param_name
 from .heartbeat import mode_name
 from .mission import at, origin, remember_original, upload
-from .params import fetch_list
+from .params import fetch_list, read_param
 
+KNOWN_SIM_PARAMS = ("SIM_SPEEDUP", "SIM_BAT_DRAIN")   # ArduPilot SITL, PX4 SITL
 TAKEOFF_ALT = 30.0
 LEG = 150.0                 # metres of each mission leg
 CLIMB_LIMIT = 120.0         # mission seconds for each step
@@ -41,6 +42,10 @@ async def simulator_evidence(ctx: Context) -> str | None:
     hb = _last_heartbeat(ctx)
     if hb is not None and hb.base_mode & MAV.MAV_MODE_FLAG_HIL_ENABLED:
         return "HEARTBEAT.base_mode has MAV_MODE_FLAG_HIL_ENABLED"
+    px4 = ctx.probe.state.autopilot == MAV.MAV_AUTOPILOT_PX4
+    for name in sorted(KNOWN_SIM_PARAMS, key=lambda n: n != ("SIM_BAT_DRAIN" if px4 else "SIM_SPEEDUP")):
+        if await read_param(ctx, name=name) is not None:
+            return f"it has the simulator parameter {name}"
     got, _ = await fetch_list(ctx)
     sim = sorted({param_name(m) for m in got if param_name(m).startswith("SIM_")})
     if sim:

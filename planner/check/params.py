@@ -91,7 +91,8 @@ async def check_list(ctx: Context) -> str:
     return f"{total} parameters, indexes 0..{total - 1} each once, one param_count"
 
 
-async def _read(ctx: Context, name: str = "", index: int = -1):
+async def read_param(ctx: Context, name: str = "", index: int = -1):
+    """PARAM_REQUEST_READ by name or index, resent as clients do: the PARAM_VALUE or None."""
     probe = ctx.probe
     for _ in range(3):
         probe.send(MAV.MAVLink_param_request_read_message(probe.sysid, AUTOPILOT_COMPID, name.encode(), index))
@@ -106,7 +107,7 @@ async def check_read(ctx: Context) -> str:
     params = ctx.facts["params"]
     first, last = min(params), max(params)
     name, value, _ = params[first]
-    by_name = await _read(ctx, name=name)
+    by_name = await read_param(ctx, name=name)
     if by_name is None:
         raise CheckFailed(f"PARAM_REQUEST_READ by name {name!r}: no answer")
     if by_name.param_value != value and not (value != value and by_name.param_value != by_name.param_value):
@@ -114,7 +115,7 @@ async def check_read(ctx: Context) -> str:
     if by_name.param_index not in (first, 65535, -1):
         raise CheckFailed(f"{name} read by name reports index {by_name.param_index}, the list said {first}")
     lname, lvalue, _ = params[last]
-    by_index = await _read(ctx, index=last)
+    by_index = await read_param(ctx, index=last)
     if by_index is None:
         raise CheckFailed(f"PARAM_REQUEST_READ by index {last}: no answer")
     if param_name(by_index) != lname:
@@ -137,7 +138,7 @@ async def check_set(ctx: Context) -> str:
     back = await set_param(ctx.probe, name, original)
     if back is None:
         raise CheckFailed(f"PARAM_SET {name} back to {original:g}: no PARAM_VALUE echo")
-    check = await _read(ctx, name=name)
+    check = await read_param(ctx, name=name)
     if check is None or check.param_value != back.param_value:
         raise CheckFailed(f"{name} read back after restoring: "
                           f"{check.param_value if check else 'no answer'}, expected {original:g}")
