@@ -10,10 +10,14 @@ printed as its message and the exit status is 2, as for argparse errors.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 
 from planner.check.cli import add_check_parser
+from planner.commands.convert import add_convert_parser
+from planner.commands.export import add_export_parser
+from planner.commands.replay import add_replay_parser
 from planner.errors import MavcoopError, MissionFileError
 from planner.mission.xmlio import load_mission
 
@@ -69,8 +73,10 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
         help="fly a mission over MAVLink (the paper's Algorithm 3)",
         description="Wait for the mission's aircraft (by sysid), send them to their standby "
                     "points, allocate the tasks, follow them, replan when an aircraft dies, "
-                    "and keep them apart with TCAS. Writes a .tlog, a map PNG and a JSON "
-                    "summary to --out.",
+                    "and keep them apart with TCAS. Writes to --out: a .tlog (both directions and "
+                    "the planner's journal, see `replay`), the map and altitude PNGs, the "
+                    "timeline, the phase table, every uploaded mission as <aircraft>.plan and "
+                    ".waypoints, and a JSON summary.",
     )
     parser.add_argument("file", metavar="FILE", help="mission XML file")
     parser.add_argument("--connect", action="append", metavar="URL",
@@ -90,8 +96,27 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--interactive", action="store_true",
                         help="read operator commands on stdin (kill/revive/land NAME, status, quit); "
                              "on by default when stdin is a terminal")
-    parser.add_argument("--quiet", action="store_true", help="do not print the timeline as it happens")
+    parser.add_argument("--quiet", action="store_true",
+                        help="do not print the timeline and the fleet's progress as they happen")
+    parser.add_argument("--http", type=_port, metavar="PORT",
+                        help="serve the live map on http://HOST:PORT/ (0: any free port, printed)")
+    parser.add_argument("--http-host", default="127.0.0.1", metavar="HOST",
+                        help="address the live map binds to (default 127.0.0.1, this machine only)")
+    parser.add_argument("--forward", action="append", default=[], metavar="URL",
+                        help="share the fleet with another ground station: every vehicle's traffic "
+                             "goes to URL (udp:HOST:PORT sends there, like MAVProxy --out) and its "
+                             "replies go to the vehicle they address; may be repeated")
     parser.set_defaults(handler=cmd_run)
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port {value} out of range 0-65535")
+    return value
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -113,17 +138,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     connect = args.connect or ["udpin:127.0.0.1:14550"]
     for url in connect:
         parse_connection(url)
+    from planner.link.forward import forward_url
+    for url in args.forward:
+        forward_url(url)
     cfg = SessionConfig(
         mission=mission, connect=connect, speedup=args.speedup, out_dir=Path(args.out),
         options=RunOptions(fleet_timeout=args.fleet_timeout, max_duration=args.max_duration,
                            tcas=not args.no_tcas, events=events),
-        interactive=args.interactive or sys.stdin.isatty(), quiet=args.quiet)
+        interactive=args.interactive or sys.stdin.isatty(), quiet=args.quiet,
+        http=args.http, http_host=args.http_host, forward=args.forward)
     return main_run(cfg)
 
 
 SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     add_validate_parser,
     add_run_parser,
+    add_convert_parser,
+    add_export_parser,
+    add_replay_parser,
     add_check_parser,
 ]
 
@@ -157,3 +189,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # `python -m planner replay LOG | head`: the reader has gone, which is fine.
+        # Point stdout at devnull so the interpreter's final flush stays quiet.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK

@@ -17,13 +17,31 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+def free_udp_ports(count: int) -> int:
+    """First of `count` consecutive free UDP ports (for BASE+i port schemes)."""
+    while True:
+        base = free_udp_port()
+        socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(count)]
+        try:
+            for i, s in enumerate(socks):
+                s.bind(("127.0.0.1", base + i))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+
+
 class Processes:
     def __init__(self) -> None:
         self.procs: list[subprocess.Popen] = []
 
-    def start(self, *args: str, **kw) -> subprocess.Popen:
+    def start(self, *args: str, wrap: tuple[str, ...] = (), **kw) -> subprocess.Popen:
+        """`python ARGS`, after `wrap` (e.g. `ip netns exec NS`, which execs
+        python in place, so signals still reach it)."""
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        proc = subprocess.Popen([sys.executable, *args], cwd=ROOT, env=env,
+        proc = subprocess.Popen([*wrap, sys.executable, *args], cwd=ROOT, env=env,
                                 stdout=kw.pop("stdout", subprocess.PIPE),
                                 stderr=kw.pop("stderr", subprocess.STDOUT), text=True, **kw)
         self.procs.append(proc)
@@ -43,24 +61,32 @@ class Processes:
 
 
 
-def start_fleet(processes: Processes, mission, port: int, speedup: float, *extra: str):
+def start_fleet(processes: Processes, mission, port: int | None, speedup: float, *extra: str,
+                sysids: range | None = None, gcs_host: str = "127.0.0.1", wrap: tuple[str, ...] = ()):
     """`python -m sitl` with one vehicle per aircraft of `mission` (by sysid),
-    at the mission's home, sending its GCS link to 127.0.0.1:`port`."""
+    at the mission's home, sending its GCS link to `gcs_host`:`port` (None: no
+    GCS link). `sysids` (consecutive) picks the part of the fleet this process
+    holds, for a fleet split over several SITL processes."""
     h = mission.home
-    fleet = [x for a in sorted(mission.aircraft, key=lambda a: a.sysid)
-             for x in ("--vehicle", a.type.value)]
+    aircraft = sorted((a for a in mission.aircraft if sysids is None or a.sysid in sysids),
+                      key=lambda a: a.sysid)
+    first = aircraft[0].sysid
+    assert [a.sysid for a in aircraft] == list(range(first, first + len(aircraft))), "sysids must be consecutive"
+    fleet = [x for a in aircraft for x in ("--vehicle", a.type.value)]
+    gcs = f"udp:{gcs_host}:{port}" if port is not None else "none"
     return processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", *fleet,
-                           "--speedup", str(speedup), "--gcs", f"udp:127.0.0.1:{port}",
-                           "--api-port-base", "0", *extra)
+                           "--sysid-base", str(first), "--speedup", str(speedup), "--gcs", gcs,
+                           "--api-port-base", "0", *extra, wrap=wrap)
 
 
 def run_planner(processes: Processes, mission_file: str, port: int, speedup: float, out_dir,
-                *extra: str, timeout: float = 240):
-    """`python -m planner run` to completion: (exit status, output, summary)."""
+                *extra: str, timeout: float = 240, host: str = "127.0.0.1", wrap: tuple[str, ...] = ()):
+    """`python -m planner run` to completion, listening on `host`:`port` (more
+    links can come in `extra` as --connect): (exit status, output, summary)."""
     import json
     planner = processes.start("-m", "planner", "run", mission_file, "--connect",
-                              f"udpin:127.0.0.1:{port}", "--speedup", str(speedup),
-                              "--out", str(out_dir), "--max-duration", "1500", *extra)
+                              f"udpin:{host}:{port}", "--speedup", str(speedup),
+                              "--out", str(out_dir), "--max-duration", "1500", *extra, wrap=wrap)
     out, _ = planner.communicate(timeout=timeout)
     name = Path(mission_file).stem
     summary_file = Path(out_dir) / f"{name}-run.json"
@@ -82,3 +108,15 @@ def need(module: str):
         if os.environ.get("MAVCOOP_STRICT") == "1":
             raise
         pytest.skip(f"{module} is not installed (scripts/test installs it)", allow_module_level=True)
+
+
+def tolerant_copy(mission_file: Path, folder: Path) -> Path:
+    """The mission with a 30 s heartbeat timeout instead of its 5 s: at 20x a
+    loaded machine can stall a process for the 0.25 s wall that 5 s are. For
+    tests about something else than telling link loss (that is
+    tests/test_link_loss_and_console.py's), so they do not fail under load."""
+    text = mission_file.read_text()
+    assert text.count('heartbeat_timeout="5"') == 1
+    copy = folder / mission_file.name
+    copy.write_text(text.replace('heartbeat_timeout="5"', 'heartbeat_timeout="30"'))
+    return copy

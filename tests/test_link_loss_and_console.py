@@ -21,28 +21,8 @@ def test_silent_aircraft_is_declared_dead_and_backup_resumes_its_task(processes,
     processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
                     "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}",
                     "--api-port-base", "0", "--fault", "105:1:link:40")
-    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--interactive",
-                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
-                              "--out", str(tmp_path), "--max-duration", "900",
-                              stdin=__import__("subprocess").PIPE)
-    lines: list[str] = []
-    asked = threading.Event()
-
-    def reader() -> None:
-        for line in planner.stdout:
-            lines.append(line)
-            if "allocate" in line and not asked.is_set():
-                asked.set()
-                planner.stdin.write("status\n")
-                planner.stdin.write("kill nobody\n")
-                planner.stdin.flush()
-
-    t = threading.Thread(target=reader, daemon=True)
-    t.start()
-    planner.wait(timeout=240)
-    t.join(timeout=5)
-    out = "".join(lines)
-    assert planner.returncode == 0, out[-3000:]
+    rc, out = _console_run(processes, port, tmp_path, "allocate", "status\nkill nobody\n")
+    assert rc == 0, out[-3000:]
     summary = json.loads((tmp_path / "two-planes-run.json").read_text())
     assert "no heartbeat" in summary["aircraft"]["near"]["death_reason"]
     task = summary["tasks"]["zone"]
@@ -110,3 +90,86 @@ def test_quit_leaves_the_working_aircraft_loitering(processes, tmp_path):
                 and m.command == 176:
             loiter_acked = m.result == 0
     assert loiter_sent and loiter_acked
+
+
+def _set_param(port: int, name: str, value: float) -> None:
+    """PARAM_SET on a vehicle's API link (the vehicle sends it to `port`),
+    as MAVProxy's `param set` does, waiting for the vehicle's PARAM_VALUE echo."""
+    from pymavlink import mavutil
+    link = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=250,
+                                      dialect="ardupilotmega")
+    try:
+        link.wait_heartbeat(timeout=30)
+        for _ in range(20):
+            link.mav.param_set_send(1, 1, name.encode(), value,
+                                    mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
+            echo = link.recv_match(type="PARAM_VALUE", blocking=True, timeout=1)
+            if echo is not None and echo.param_id == name and abs(echo.param_value - value) < 1e-3:
+                return
+        raise AssertionError(f"{name} was not echoed")
+    finally:
+        link.close()
+
+
+def test_aircraft_whose_own_failsafe_takes_it_home_leaves_its_task(processes, tmp_path):
+    """Its low-battery failsafe switches `near` to RTL in mid-survey; nobody
+    killed it and its battery is not critical, yet it no longer flies the
+    planner's mission, so the planner must count it out and send the backup."""
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    port, api = free_udp_port(), free_udp_port()
+    start_fleet(processes, mission, port, SPEEDUP, "--api-port-base", str(api))
+    # low battery once less than 4650 of its 5000 mAh remain, for 10 s
+    _set_param(api, "BATT_LOW_MAH", 4650)
+    rc, out, summary = run_planner(processes, "missions/two-planes.xml", port, SPEEDUP, tmp_path)
+    assert rc == 0, out[-3000:]
+    near = summary["aircraft"]["near"]
+    assert near["status"] == "DEAD" and "left the mission: RTL" in near["death_reason"], near
+    task = summary["tasks"]["zone"]
+    assert task["status"] == "DONE" and task["flown_by"] == ["near", "far"], task
+    events = [(e["kind"], e["subject"], e["text"]) for e in summary["timeline"]]
+    i_dead = next(i for i, (k, s, t) in enumerate(events) if s == "near" and t.startswith("WORKING -> DEAD"))
+    assert any(k == "takeover" and s == "far" for k, s, _ in events[i_dead:])
+
+
+def test_operator_adds_a_task_at_run_time_and_the_idle_aircraft_flies_it(processes, tmp_path):
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    port = free_udp_port()
+    start_fleet(processes, mission, port, SPEEDUP)
+    rc, out = _console_run(processes, port, tmp_path, "allocate",
+                           "add survey bad corner1=Z1 corner2=NOWHERE spacing=80 priority=1\n"
+                           "add waypoint Z3 x=300 y=560 alt=80\n"
+                           "add survey east corner1=Z2 corner2=Z3 spacing=120 priority=2 "
+                           "aircraft_type=fixedwing\n")
+    assert rc == 0, out[-3000:]
+    assert "add survey bad refused" in out and "NOWHERE" in out
+    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
+    assert set(summary["tasks"]) == {"zone", "east"}
+    assert summary["tasks"]["zone"] == {**summary["tasks"]["zone"], "status": "DONE", "flown_by": ["near"]}
+    assert summary["tasks"]["east"]["status"] == "DONE" and summary["tasks"]["east"]["flown_by"] == ["far"]
+
+
+def _console_run(processes, port: int, tmp_path, typed_after: str, typed: str) -> tuple[int, str]:
+    """`planner run --interactive` on two-planes.xml; `typed` is written to
+    its console once a line containing `typed_after` is printed. Returns
+    (exit status, everything it printed)."""
+    import subprocess
+    planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--interactive",
+                              "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
+                              "--out", str(tmp_path), "--max-duration", "900",
+                              stdin=subprocess.PIPE)
+    lines: list[str] = []
+    done = threading.Event()
+
+    def reader() -> None:
+        for line in planner.stdout:
+            lines.append(line)
+            if typed_after in line and not done.is_set():
+                done.set()
+                planner.stdin.write(typed)
+                planner.stdin.flush()
+
+    t = threading.Thread(target=reader, daemon=True)
+    t.start()
+    planner.wait(timeout=240)
+    t.join(timeout=5)
+    return planner.returncode, "".join(lines)

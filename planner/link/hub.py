@@ -21,6 +21,9 @@ from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV
 
 log = logging.getLogger(__name__)
 TICK_WALL = 0.005   # how often transactions are ticked, wall seconds
+# A ground station's HEARTBEAT, 1 Hz of mission time: ArduPilot's and PX4's
+# GCS (datalink) failsafes watch for it once they have heard the GCS at all.
+HEARTBEAT_PERIOD = 1.0
 
 
 class Transaction(Protocol):
@@ -51,6 +54,12 @@ class _Capture:
         self.buf = bytes(data)
 
 
+def _one_remote_end(transport: Transport) -> bool:
+    """A link that can send before it has heard anyone (not udpin/tcpin)."""
+    endpoint = getattr(transport, "endpoint", None)
+    return endpoint is not None and endpoint.kind not in ("udpin", "tcpin")
+
+
 class Hub:
     def __init__(self, clock: MissionClock, tlog: TlogWriter | None = None,
                  sysid: int = GCS_SYSID, compid: int = GCS_COMPID) -> None:
@@ -64,6 +73,7 @@ class Hub:
         self._subscribers: list[Callable[[Any], None]] = []
         self._active: list[tuple[Transaction, asyncio.Future]] = []
         self._ticker: asyncio.Task | None = None
+        self._beater: asyncio.Task | None = None
         self.sent = 0
         self.received = 0
         self.bad_packets = 0
@@ -73,17 +83,20 @@ class Hub:
         transport = await open_transport(url, self._on_datagram)
         self.transports.append(transport)
         if self._ticker is None:
-            self._ticker = asyncio.get_running_loop().create_task(self._tick_loop())
+            loop = asyncio.get_running_loop()
+            self._ticker = loop.create_task(self._tick_loop())
+            self._beater = loop.create_task(self._heartbeat_loop())
         return transport
 
     async def close(self) -> None:
-        if self._ticker is not None:
-            self._ticker.cancel()
-            try:
-                await self._ticker
-            except asyncio.CancelledError:
-                pass
-            self._ticker = None
+        for task in (self._ticker, self._beater):
+            if task is not None:
+                task.cancel()
+                try:
+                    await task
+                except asyncio.CancelledError:
+                    pass
+        self._ticker = self._beater = None
         for t in self.transports:
             t.close()
         for _, fut in self._active:
@@ -141,15 +154,51 @@ class Hub:
 
     def send(self, sysid: int, msg) -> bool:
         """Send `msg` to vehicle `sysid` along its learned route."""
+        if sysid not in self.routes:
+            return False
+        return self.send_raw(sysid, self.pack(msg))
+
+    def send_raw(self, sysid: int, data: bytes) -> bool:
+        """Send a packed frame (ours, or one relayed from a forwarded
+        ground station) to vehicle `sysid` along its learned route."""
         route = self.routes.get(sysid)
         if route is None:
             return False
-        data = self.pack(msg)
         route.transport.send(data, route.address)
         self.sent += 1
         if self.tlog is not None:
             self.tlog.write(data)
         return True
+
+    def broadcast(self, msg) -> int:
+        """Send `msg` once along every distinct route; see broadcast_raw."""
+        return self.broadcast_raw(self.pack(msg))
+
+    def broadcast_raw(self, data: bytes) -> int:
+        """Send a frame with no target (or target 0) once along every
+        distinct route (vehicles behind one router share one), as MAVLink
+        routing forwards broadcasts, and down every link to one fixed remote
+        end (`udpout`, `tcp`, serial) that has no route yet: a vehicle or
+        router that only listens learns where the planner is from this.
+        Returns how many datagrams went out."""
+        places = {(id(r.transport), r.address): (r.transport, r.address) for r in self.routes.values()}
+        routed = {id(r.transport) for r in self.routes.values()}
+        for t in self.transports:
+            if id(t) not in routed and _one_remote_end(t):
+                places[(id(t), None)] = (t, None)
+        for transport, address in places.values():
+            transport.send(data, address)
+        self.sent += len(places)
+        if places and self.tlog is not None:
+            self.tlog.write(data)
+        return len(places)
+
+    async def _heartbeat_loop(self) -> None:
+        beat = MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0,
+                                             MAV.MAV_STATE_ACTIVE, 3)
+        while True:
+            self.broadcast(beat)
+            await self.clock.sleep(HEARTBEAT_PERIOD)
 
     def _send_all(self, sysid: int, messages: list) -> None:
         for m in messages:

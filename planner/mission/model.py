@@ -188,6 +188,7 @@ class SurveyTask:
     ``hfov`` (degrees) and ``side_overlap`` say so and ``spacing`` is the
     one computed from them at the survey altitude. ``needs``: capabilities
     the aircraft must have beyond being of ``aircraft_type``.
+    ``max_aircraft``: how many aircraft may split the zone between them.
     """
 
     name: str
@@ -202,6 +203,7 @@ class SurveyTask:
     hfov: float | None = None
     side_overlap: float | None = None
     needs: frozenset[str] = frozenset()
+    max_aircraft: int = 1     # >1: the zone may be shared when that finishes sooner
 
     @property
     def is_polygon(self) -> bool:
@@ -240,6 +242,18 @@ def can_do(spec: AircraftSpec, task: MissionTask) -> bool:
     """Whether aircraft ``spec`` can do ``task``: it is of the task's
     ``aircraft_type`` and has every capability in the task's ``needs``."""
     return spec.type == task.aircraft_type and task.needs <= spec.all_capabilities
+
+
+@dataclass(frozen=True)
+class FenceZone:
+    """A geofence zone as QGroundControl plans hold it: a polygon through
+    waypoints, or a circle about one; inclusion (stay inside) or exclusion.
+    Kept so that a converted plan exports back whole; not flown."""
+
+    inclusion: bool
+    vertices: tuple[str, ...] = ()   # polygon
+    center: str = ""                 # circle
+    radius: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -288,6 +302,8 @@ class Mission:
     tcas: TcasSettings
     source: str
     objective: Objective = Objective.MINISUM
+    geofence: tuple["FenceZone", ...] = ()
+    rally: tuple[str, ...] = ()     # rally point waypoint names
 
     @property
     def surveys(self) -> tuple[SurveyTask, ...]:
