@@ -31,6 +31,19 @@ def free_udp_ports(count: int) -> int:
         finally:
             for s in socks:
                 s.close()
+class RecordingTransport:
+    """A planner link Transport that keeps what the hub sends, for hub tests without sockets."""
+
+    name = "recording"
+
+    def __init__(self) -> None:
+        self.sent: list[bytes] = []
+
+    def send(self, data: bytes, address) -> None:
+        self.sent.append(data)
+
+    def close(self) -> None:
+        pass
 
 
 class Processes:

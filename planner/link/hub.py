@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
 from ..clock import MissionClock
+from .signing import Signing
 from .tlog import TlogWriter
 from .transport import Address, Transport, open_transport
 from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV
@@ -62,9 +63,12 @@ def _one_remote_end(transport: Transport) -> bool:
 
 class Hub:
     def __init__(self, clock: MissionClock, tlog: TlogWriter | None = None,
-                 sysid: int = GCS_SYSID, compid: int = GCS_COMPID) -> None:
+                 sysid: int = GCS_SYSID, compid: int = GCS_COMPID,
+                 signing: Signing | None = None) -> None:
         self.clock = clock
         self.tlog = tlog
+        self.sysid, self.compid = sysid, compid
+        self.signing = signing   # when set: sign everything, drop what is not signed by the key
         self._sink = _Capture()
         self.encoder = MAV.MAVLink(self._sink, srcSystem=sysid, srcComponent=compid)
         self.transports: list[Transport] = []
@@ -77,6 +81,7 @@ class Hub:
         self.sent = 0
         self.received = 0
         self.bad_packets = 0
+        self.unauthenticated = 0   # frames dropped by signing (unsigned, wrong key, replayed)
 
     # -- links -------------------------------------------------------------
     async def connect(self, url: str) -> Transport:
@@ -108,25 +113,44 @@ class Hub:
         self._subscribers.append(callback)
 
     # -- receive -----------------------------------------------------------
-    def _parser(self, transport: Transport, address: Address | None) -> MAV.MAVLink:
+    @staticmethod
+    def _new_parser() -> MAV.MAVLink:
+        parser = MAV.MAVLink(None)
+        parser.robust_parsing = True
+        return parser
+
+    def _parse(self, transport: Transport, address: Address | None, data: bytes) -> list:
+        """One parser per peer, as frames may span datagrams (or TCP reads). When the
+        parser still waits for the rest of a frame (a forged length byte, say) and
+        this chunk starts a frame that parses on its own, the wait was for garbage:
+        start afresh rather than let it swallow the next few hundred real bytes."""
         key = (id(transport), address)
         parser = self._parsers.get(key)
         if parser is None:
-            parser = MAV.MAVLink(None)
-            parser.robust_parsing = True
-            self._parsers[key] = parser
-        return parser
+            parser = self._parsers[key] = self._new_parser()
+        elif parser.buf_len() and data[:1] in (b"\xfd", b"\xfe"):
+            fresh = self._new_parser()
+            messages = fresh.parse_buffer(data) or []
+            if any(m.get_type() != "BAD_DATA" for m in messages):
+                self._parsers[key] = fresh
+                return messages
+        return parser.parse_buffer(data) or []
 
     def _on_datagram(self, transport: Transport, data: bytes, address: Address | None) -> None:
         try:
-            messages = self._parser(transport, address).parse_buffer(data) or []
+            messages = self._parse(transport, address, data)
         except Exception:   # pymavlink raises on some corrupt input even when robust
             self.bad_packets += 1
             return
         now = self.clock.now()
         for msg in messages:
-            if msg.get_type() == "BAD_DATA":
+            if msg.get_type() == "BAD_DATA" or isinstance(msg, MAV.MAVLink_unknown):
+                # an id this dialect lacks has no CRC_EXTRA, so pymavlink hands it up
+                # unchecked: garbage could claim any sysid (the C library drops it)
                 self.bad_packets += 1
+                continue
+            if self.signing is not None and not self.signing.accept(msg):
+                self.unauthenticated += 1   # before routes, tlog and subscribers: as if never heard
                 continue
             self.received += 1
             if self.tlog is not None:
@@ -140,6 +164,8 @@ class Hub:
                     self.routes[src] = Route(transport, address, now)
                 else:
                     route.last_heard = now
+            if not self._for_us(msg):
+                continue      # a reply meant for another GCS on the same link (MAVSDK drops it too)
             for txn, _ in list(self._active):
                 if txn.target_system == src and not txn.done:
                     self._send_all(src, txn.handle(msg, now))
@@ -147,8 +173,15 @@ class Hub:
                 callback(msg)
         self._reap()
 
+    def _for_us(self, msg) -> bool:
+        """Addressed to this GCS, or to everyone (0), or not addressed at all (telemetry)."""
+        return (getattr(msg, "target_system", 0) in (0, self.sysid)
+                and getattr(msg, "target_component", 0) in (0, self.compid))
+
     # -- send --------------------------------------------------------------
     def pack(self, msg) -> bytes:
+        if self.signing is not None:
+            self.signing.prepare(self.encoder)
         self.encoder.send(msg)
         return self._sink.buf
 

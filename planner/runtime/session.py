@@ -15,6 +15,7 @@ from ..formats.export import MissionExporter
 from ..link.forward import Forwarder
 from ..link.hub import Hub
 from ..link.mission_client import TransferOutcome
+from ..link.signing import Signing, SigningKey
 from ..link.tlog import TlogWriter
 from ..mission.amend import USAGE as ADD_USAGE
 from ..mission.amend import AmendError, amend, parse_add_command
@@ -41,6 +42,7 @@ class SessionConfig:
     http: int | None = None                  # live map port (0: any free one)
     http_host: str = "127.0.0.1"
     forward: list[str] = field(default_factory=list)   # --forward connection strings
+    signing_key: SigningKey | None = None   # MAVLink 2 signing: sign all, accept only signed
 
 
 def parse_event(text: str) -> OperatorEvent:
@@ -167,7 +169,8 @@ async def run_session(cfg: SessionConfig) -> MissionController:
         journal.record("event", t=e.time, event=e.kind, subject=e.subject, text=e.text)
 
     timeline.listeners.append(to_journal)
-    hub = Hub(clock, tlog)
+    signing = Signing(cfg.signing_key, clock.unix_wall) if cfg.signing_key is not None else None
+    hub = Hub(clock, tlog, signing=signing)
     forwarders: list[Forwarder] = []
     try:
         for url in cfg.connect:
