@@ -14,6 +14,7 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 
+from planner.check.cli import add_check_parser
 from planner.commands.convert import add_convert_parser
 from planner.commands.export import add_export_parser
 from planner.commands.replay import add_replay_parser
@@ -161,6 +162,7 @@ SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     add_convert_parser,
     add_export_parser,
     add_replay_parser,
+    add_check_parser,
 ]
 
 
