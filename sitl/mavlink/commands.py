@@ -42,6 +42,9 @@ def whole(x: float) -> int:
     return int(number(x))
 
 
+INT32_MAX = 2**31 - 1
+
+
 def on_earth(lat: float | None, lon: float | None) -> bool:
     """ArduPilot's check_latlng: a position the vehicle could fly to."""
     return lat is None or (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0)
@@ -62,7 +65,8 @@ class Cmd:
     @staticmethod
     def from_msg(m) -> "Cmd":
         if m.get_type() == "COMMAND_INT":
-            has = m.x != 0 or m.y != 0
+            # INT32_MAX is COMMAND_INT's "not set" (PX4 reads it as NaN: keep the current position)
+            has = (m.x != 0 or m.y != 0) and INT32_MAX not in (m.x, m.y)
             return Cmd(m.command, (m.param1, m.param2, m.param3, m.param4),
                        m.x * 1e-7 if has else None, m.y * 1e-7 if has else None, m.z, m.frame, 0, True)
         has = not (math.isnan(m.param5) or math.isnan(m.param6)) and (m.param5 != 0 or m.param6 != 0)
