@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import threading
+from collections.abc import Callable
 
 from planner.mission.xmlio import load_mission
 
@@ -16,12 +17,17 @@ def test_silent_aircraft_is_declared_dead_and_backup_resumes_its_task(processes,
     mission = load_mission(ROOT / "missions" / "two-planes.xml")
     port = free_udp_port()
     h = mission.home
-    # sysid 1 goes silent at SITL time 105 s, in the middle of its survey,
-    # for 40 s: it flies its GCS failsafe meanwhile and then comes back.
-    processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
-                    "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}",
-                    "--api-port-base", "0", "--fault", "105:1:link:40")
-    rc, out = _console_run(processes, port, tmp_path, "allocate", "status\nkill nobody\n")
+
+    def fleet() -> None:
+        # sysid 1 goes silent at SITL time 105 s, in the middle of its survey,
+        # for 40 s: it flies its GCS failsafe meanwhile and then comes back.
+        # Started once the planner listens, so both clocks start together
+        # however long a loaded machine takes to start Python.
+        processes.start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", "--fixedwing", "2",
+                        "--speedup", str(SPEEDUP), "--gcs", f"udp:127.0.0.1:{port}",
+                        "--api-port-base", "0", "--fault", "105:1:link:40")
+
+    rc, out = _console_run(processes, port, tmp_path, "allocate", "status\nkill nobody\n", then=fleet)
     assert rc == 0, out[-3000:]
     summary = json.loads((tmp_path / "two-planes-run.json").read_text())
     assert "no heartbeat" in summary["aircraft"]["near"]["death_reason"]
@@ -146,12 +152,23 @@ def test_operator_adds_a_task_at_run_time_and_the_idle_aircraft_flies_it(process
     assert set(summary["tasks"]) == {"zone", "east"}
     assert summary["tasks"]["zone"] == {**summary["tasks"]["zone"], "status": "DONE", "flown_by": ["near"]}
     assert summary["tasks"]["east"]["status"] == "DONE" and summary["tasks"]["east"]["flown_by"] == ["far"]
+    # the log alone still tells the run, the added task included, and redraws it
+    import subprocess
+    import sys
+    replay = subprocess.run([sys.executable, "-m", "planner", "replay", str(tmp_path / "two-planes.tlog"),
+                             "--out", str(tmp_path / "replayed")], cwd=ROOT, capture_output=True, text=True,
+                            timeout=120)
+    assert replay.returncode == 0, replay.stderr
+    assert "east" in replay.stdout and "task added" in replay.stdout
+    assert (tmp_path / "far.plan").exists()    # the mission 'far' flew, exported with the new zone
 
 
-def _console_run(processes, port: int, tmp_path, typed_after: str, typed: str) -> tuple[int, str]:
+def _console_run(processes, port: int, tmp_path, typed_after: str, typed: str,
+                 then: Callable[[], None] | None = None) -> tuple[int, str]:
     """`planner run --interactive` on two-planes.xml; `typed` is written to
-    its console once a line containing `typed_after` is printed. Returns
-    (exit status, everything it printed)."""
+    its console once a line containing `typed_after` is printed; `then` runs
+    once the planner has bound its port. Returns (exit status, everything it
+    printed)."""
     import subprocess
     planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--interactive",
                               "--connect", f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP),
@@ -170,6 +187,24 @@ def _console_run(processes, port: int, tmp_path, typed_after: str, typed: str) -
 
     t = threading.Thread(target=reader, daemon=True)
     t.start()
+    if then is not None:
+        _wait_bound(port)
+        then()
     planner.wait(timeout=240)
     t.join(timeout=5)
     return planner.returncode, "".join(lines)
+
+
+def _wait_bound(port: int, timeout: float = 60.0) -> None:
+    """Until something has bound UDP `port` on loopback (the planner's udpin)."""
+    import socket
+    import time
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                return
+        time.sleep(0.05)
+    raise AssertionError(f"nothing bound UDP port {port} in {timeout} s")

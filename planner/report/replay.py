@@ -100,6 +100,8 @@ def read_log(path: str | Path, mission_file: str | Path | None = None) -> RunLog
                     continue
                 if doc["kind"] == "start":
                     start = doc
+                elif doc["kind"] == "amend" and start is not None:
+                    start = {**start, "mission_xml": doc["mission_xml"]}   # the operator's `add`
                 elif doc["kind"] == "event":
                     events.append(Event(doc["t"], doc["event"], doc["subject"], doc["text"]))
                 elif doc["kind"] == "end":

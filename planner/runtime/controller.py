@@ -301,10 +301,11 @@ class MissionController:
             return f"land sent to {name}"
         return f"unknown action {action!r} (kill, revive, land)"
 
-    def amend(self, mission: Mission) -> str:
+    def amend(self, mission: Mission, document: bytes | None = None) -> str:
         """Fly `mission` from now on: the running one with a waypoint or task
-        added by the operator (checked by planner.mission.amend). New tasks
-        start UNALLOCATED and go to the next allocation."""
+        added by the operator (checked by planner.mission.amend; `document`
+        is its XML, for whoever records the run). New tasks start
+        UNALLOCATED and go to the next allocation."""
         added = [t for t in mission.tasks if t.name not in self.state.tasks]
         self.mission = mission
         self.builder = MissionBuilder(mission, self.origin)
@@ -335,7 +336,8 @@ class MissionController:
                 # DEAD -> ALIVE when it reappears healthy (Algorithm 2, the
                 # paper's "activate this aircraft again"): a link that came
                 # back, or a failure the operator cleared.
-                if not reason and not ac.reviving and (ac.revive_requested or ac.death_reason.startswith("no heartbeat")):
+                if not reason and not ac.reviving and not ac.standby_pending and (
+                        ac.revive_requested or ac.death_reason.startswith("no heartbeat")):
                     ac.reviving = True
                     self.timeline.add(now, "revive", ac.name, f"healthy again: back to {ac.spec.standby}")
                     self._spawn(self._relaunch(ac))
@@ -423,7 +425,10 @@ class MissionController:
                 continue
             v = self.vehicle(ac)
             waiting = ac.status is AircraftStatus.UNSTARTED or ac.standby_pending
-            if waiting and v.mission_seq == ac.plan.loiter_seq:
+            # ... and flying the planner's mission: a revived aircraft may still
+            # be in its failsafe's RTL until the new mission's AUTO takes over
+            flying_ours = ac.profile is None or not ac.profile.left_mission(v.base_mode, v.custom_mode)
+            if waiting and flying_ours and v.mission_seq == ac.plan.loiter_seq:
                 wp = self.mission.waypoint(ac.spec.standby)
                 if math.hypot(v.x - wp.x, v.y - wp.y) < 2.5 * self.mission.loiter_radius:
                     ac.standby_pending = False

@@ -95,7 +95,7 @@ async def _prompt(controller: MissionController) -> None:
             except AmendError as exc:
                 print(exc, flush=True)
             else:
-                print(controller.amend(mission), flush=True)
+                print(controller.amend(mission, document), flush=True)
         elif words[0] == "status":
             print(status_table(controller), flush=True)
         elif words[0] in ("quit", "exit"):
@@ -124,6 +124,15 @@ class ExportingController(MissionController):
     .waypoints files (planner/formats/export.py)."""
 
     exporter: MissionExporter
+    journal: JournalWriter | None = None
+
+    def amend(self, mission: Mission, document: bytes | None = None) -> str:
+        said = super().amend(mission, document)
+        self.exporter.mission = mission
+        if self.journal is not None and document is not None:
+            # replay reads the mission as amended, so tasks added at run time draw too
+            self.journal.record("amend", t=self.now(), mission_xml=document.decode("utf-8"))
+        return said
 
     async def upload(self, ac: Aircraft, plan: PlannedMission) -> TransferOutcome:
         result = await super().upload(ac, plan)
@@ -177,6 +186,7 @@ async def run_session(cfg: SessionConfig) -> MissionController:
             await hub.connect(url)
         controller = ExportingController(cfg.mission, hub, clock, timeline, cfg.options)
         controller.exporter = MissionExporter(cfg.mission, cfg.out_dir)
+        controller.journal = journal
         for url in cfg.forward:
             forwarders.append(await Forwarder(hub, url).open())
         web = None
