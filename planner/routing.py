@@ -43,14 +43,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Literal
 
-import numpy as np
-
 Point = tuple[float, float]
 
-_TOL = 1e-9
-# MINIMAX breaks ties between equal makespans by total time, so the aircraft
-# that are not the last one still fly short plans.
-_MINIMAX_TIE = 1e-4
 
 
 @dataclass(frozen=True)
@@ -205,15 +199,19 @@ def plan_fleet(
     one_per_vehicle: Literal["paper", "optimal"] = "paper",
     max_moves: int = 100_000,
     max_sweeps: int = 4,
+    search_rounds: int | None = None,
+    seed: int = 0,
 ) -> FleetPlan:
     """Plan the whole fleet.
 
     ``len(works) <= len(vehicles)``: one task per aircraft; "paper" is
     Algorithm 1 exactly (what allocation.allocate returns), "optimal" the
-    exact assignment of the same costs. Otherwise regret-2 insertion then
-    relocate / or-opt local search, at most ``max_moves`` improving moves and
-    ``max_sweeps`` passes over all tasks (a deterministic effort bound, not a
-    clock).
+    exact assignment of the same costs. Otherwise (planner/route_search.py)
+    regret-2 insertion, relocate / or-opt local search (at most ``max_moves``
+    improving moves and ``max_sweeps`` passes), then ``search_rounds`` rounds
+    of ruin and recreate seeded by ``seed`` (None: a number that shrinks
+    with the instance, see default_search_rounds). Every bound is a count,
+    not a clock: the same input gives the same plan.
     """
     _validate(vehicles, works, priority_weight, urgency)
     if len(works) <= len(vehicles):
@@ -225,10 +223,15 @@ def plan_fleet(
         for vi, wi in pairs:
             routes[vehicles[vi].name] = (works[wi].name,)
         return evaluate(vehicles, works, routes, objective, priority_weight, urgency)
-    solver = _Router(vehicles, works, objective, urgency)
-    solver.insert_all()
-    solver.relocate(max_moves, max_sweeps)
-    routes = {v.name: tuple(works[j].name for j in solver.routes[r])
+    from planner.route_search import FleetSearch, default_search_rounds
+    search = FleetSearch(vehicles, works, objective, urgency, seed)
+    search.insert_all()
+    search.relocate(max_moves, max_sweeps)
+    rounds = default_search_rounds(len(vehicles), len(works)) if search_rounds is None else search_rounds
+    if rounds > 0:
+        search.ruin_recreate(rounds)
+        search.relocate(max_moves, max_sweeps)
+    routes = {v.name: tuple(works[j].name for j in search.routes[r])
               for r, v in enumerate(vehicles)}
     return evaluate(vehicles, works, routes, objective, priority_weight, urgency)
 
@@ -266,264 +269,3 @@ def paper_greedy(vehicles: Sequence[Vehicle], works: Sequence[Work],
         used_v.add(vi)
         used_w.add(wi)
     return out
-
-
-class _Router:
-    """Mutable working state of one plan_fleet call (never escapes it).
-
-    Distances come from one matrix: rows are "from" nodes (task exits 0..W-1,
-    then aircraft positions W..W+V-1), columns task entries; so the inner
-    loops are array gathers, not square roots.
-    """
-
-    def __init__(self, vehicles: Sequence[Vehicle], works: Sequence[Work],
-                 objective: Objective, urgency: float) -> None:
-        self.objective = objective
-        self.kappa = urgency
-        self.nv, self.nw = len(vehicles), len(works)
-        vpos = np.array([v.position for v in vehicles], float).reshape(-1, 2)
-        self.speed = np.array([v.speed for v in vehicles], float)
-        self.endur = np.array([v.endurance for v in vehicles], float)
-        self.has_home = np.array([v.home is not None for v in vehicles], bool)
-        home = np.array([v.home if v.home is not None else v.position
-                         for v in vehicles], float).reshape(-1, 2)
-        entry = np.array([w.entry for w in works], float).reshape(-1, 2)
-        exit_ = np.array([w.exit for w in works], float).reshape(-1, 2)
-        src = np.vstack([exit_, vpos])
-        self.dm = np.hypot(src[:, None, 0] - entry[None, :, 0],
-                           src[:, None, 1] - entry[None, :, 1])        # (W+V, W)
-        self.dmt = np.ascontiguousarray(self.dm[:self.nw].T)               # entry x exit
-        # seconds from each task's exit (or the start, for an empty plan) home
-        self.home_s = np.where(self.has_home[None, :],
-                               np.hypot(src[:, None, 0] - home[None, :, 0],
-                                        src[:, None, 1] - home[None, :, 1]), 0.0)
-        self.home_s = self.home_s / self.speed[None, :]                 # (W+V, V)
-        self.prio = np.array([w.priority for w in works], float)
-        length = np.array([w.length for w in works], float)
-        dur = np.array([w.duration for w in works], float)
-        self.wtime = length[:, None] / self.speed[None, :] + dur[:, None]   # (W, V)
-        self.able = np.array([[can_do(v, w) for v in vehicles] for w in works],
-                             bool).reshape(self.nw, self.nv)
-        self.routes: list[list[int]] = [[] for _ in vehicles]
-        self.T = np.zeros(self.nv)          # plan time
-        self.U = np.zeros(self.nv)          # Σ p · done (urgency term, unscaled)
-        self.ret = np.zeros(self.nv)        # flight home after the last task
-        self.arr: list[dict[str, np.ndarray]] = [{} for _ in vehicles]
-        for r in range(self.nv):
-            self._refresh(r)
-
-    # -- one plan ---------------------------------------------------------
-    def _stats(self, r: int, seq: list[int]) -> tuple[float, float, float, dict[str, np.ndarray]]:
-        """Time, urgency sum, trip home and insertion arrays of plan ``seq``
-        for vehicle ``r``: position k means "before the k-th task"."""
-        s = self.speed[r]
-        k = len(seq)
-        tasks = np.array(seq, int)
-        prev = np.concatenate([[self.nw + r], tasks]).astype(int)    # from-node per position
-        nxt = np.concatenate([tasks, [0]]).astype(int)               # task after (dummy at end)
-        has_next = np.arange(k + 1) < k
-        leg = self.dm[prev[:-1], tasks] / s + self.wtime[tasks, r] if k else np.zeros(0)
-        done = np.cumsum(leg)
-        done_prev = np.concatenate([[0.0], done])
-        t = float(done[-1]) if k else 0.0
-        u = float(self.prio[tasks] @ done) if k else 0.0
-        psuf = np.zeros(k + 1)
-        if k:
-            psuf[:k] = np.cumsum(self.prio[tasks][::-1])[::-1]
-        back = float(self.home_s[prev[-1], r])
-        old = np.where(has_next, self.dm[prev, nxt] / s, 0.0)
-        return t, u, back, dict(prev=prev, nxt=nxt, has_next=has_next,
-                                done_prev=done_prev, psuf=psuf, old=old)
-
-    def _refresh(self, r: int) -> None:
-        self.T[r], self.U[r], self.ret[r], self.arr[r] = self._stats(r, self.routes[r])
-
-    def _insert_eval(self, J: np.ndarray, r: int, T: float, ret: float,
-                     a: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """For tasks J into plan r at every position: (time added, urgency
-        added), shape (len(J), positions); time inf where infeasible."""
-        s = self.speed[r]
-        d_in = self.dm.take(a["prev"], axis=0).take(J, axis=1).T / s
-        hn = a["has_next"][None, :]
-        d_out = self.dmt.take(a["nxt"], axis=0).take(J, axis=1).T / s
-        wt = self.wtime[J, r][:, None]
-        delta = d_in + wt + np.where(hn, d_out - a["old"][None, :], 0.0)
-        if self.kappa:
-            urg = self.prio[J, None] * (a["done_prev"][None, :] + d_in + wt) \
-                + delta * a["psuf"][None, :]
-        else:
-            urg = np.zeros_like(delta)
-        back = np.where(hn, ret, self.home_s[J, r][:, None])
-        ok = self.able[J, r][:, None] & (T + delta + back <= self.endur[r] + 1e-6)
-        return np.where(ok, delta, np.inf), np.where(ok, urg, 0.0)
-
-    def _best_in_route(self, J: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """CostInsertTaskToPlan: best (time added, urgency added, position)."""
-        delta, urg = self._insert_eval(J, r, self.T[r], self.ret[r], self.arr[r])
-        local = delta + self.kappa * urg
-        pos = np.argmin(local, axis=1)
-        rows = np.arange(len(J))
-        return delta[rows, pos], urg[rows, pos], pos
-
-    def _route_scores(self, delta: np.ndarray, urg: np.ndarray) -> np.ndarray:
-        """Cost increase of the whole fleet plan for inserting in each route."""
-        if self.objective is Objective.MINIMAX:
-            m = self.T.max(initial=0.0)
-            return (np.maximum(m, self.T[None, :] + delta) - m
-                    + _MINIMAX_TIE * delta + self.kappa * urg)
-        return delta + self.kappa * urg
-
-    # -- construction: regret-2 insertion --------------------------------
-    def insert_all(self) -> None:
-        """Regret-2 insertion: the task whose best plan beats its second best
-        by most goes in first (a task only one aircraft can take: infinite
-        regret); ties to the cheaper insertion, then input order."""
-        D = np.full((self.nw, self.nv), np.inf)
-        G = np.zeros((self.nw, self.nv))
-        P = np.zeros((self.nw, self.nv), int)
-        left = np.arange(self.nw)
-        for r in range(self.nv):
-            D[:, r], G[:, r], P[:, r] = self._best_in_route(left, r)
-        alive = np.ones(self.nw, bool)
-        minisum = self.objective is Objective.MINISUM
-        sc = self._route_scores(D, G)
-        while alive.any():
-            if not minisum:        # makespan moved: every score may change
-                sc = self._route_scores(D, G)
-            rows = np.flatnonzero(alive)
-            live = sc[rows]
-            if self.nv >= 2:
-                two = np.partition(live, 1, axis=1)
-                b1, b2 = two[:, 0], two[:, 1]
-            else:
-                b1 = live[:, 0]
-                b2 = np.full_like(b1, np.inf)
-            feas = np.isfinite(b1)
-            if not feas.any():
-                return          # what is left fits nowhere: unassigned
-            with np.errstate(invalid="ignore"):
-                regret = np.where(np.isfinite(b2), b2 - b1, np.inf)
-            regret = np.where(feas, regret, -np.inf)
-            top = np.flatnonzero(regret == regret.max())
-            if len(top) > 1:
-                top = top[b1[top] == b1[top].min()]
-            j = int(rows[top[0]])
-            r = int(np.argmin(sc[j]))
-            self.routes[r].insert(int(P[j, r]), j)
-            self._refresh(r)
-            alive[j] = False
-            left = np.flatnonzero(alive & self.able[:, r])
-            if len(left):
-                D[left, r], G[left, r], P[left, r] = self._best_in_route(left, r)
-                if minisum:
-                    sc[left, r] = D[left, r] + self.kappa * G[left, r]
-
-    # -- improvement: relocate --------------------------------------------
-    def _internal_cost(self, T: np.ndarray, U: np.ndarray) -> float:
-        if self.objective is Objective.MINIMAX:
-            return float(T.max(initial=0.0) + _MINIMAX_TIE * T.sum() + self.kappa * U.sum())
-        return float(T.sum() + self.kappa * U.sum())
-
-    def _flatten(self) -> None:
-        """All plans' insertion positions in one set of arrays, so moving one
-        task is priced against every place in the fleet at once."""
-        a = self.arr
-        sizes = [len(x["prev"]) for x in a]
-        self.flat = {k: np.concatenate([x[k] for x in a]) for k in a[0]}
-        self.flat["rid"] = np.repeat(np.arange(self.nv), sizes)
-
-    def _eval_seg(self, seg: list[int], F: dict[str, np.ndarray], T: np.ndarray,
-                  ret: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Segment ``seg`` (flown in order) at each position of F: (time
-        added, urgency added). Urgency is only priced for one task (longer
-        segments are not tried when urgency > 0)."""
-        rid = F["rid"]
-        s = self.speed[rid]
-        first, last = seg[0], seg[-1]
-        inner = float(sum(self.dm[x, y] for x, y in zip(seg, seg[1:])))
-        wt = self.wtime[seg][:, rid].sum(axis=0)
-        d_in = self.dm[F["prev"], first] / s
-        d_out = self.dm[last, F["nxt"]] / s
-        hn = F["has_next"]
-        delta = d_in + inner / s + wt + np.where(hn, d_out - F["old"], 0.0)
-        urg = (self.prio[first] * (F["done_prev"] + d_in + wt) + delta * F["psuf"]
-               if self.kappa else np.zeros_like(delta))
-        back = np.where(hn, ret[rid], self.home_s[last, rid])
-        ok = self.able[seg][:, rid].all(axis=0) & (T[rid] + delta + back <= self.endur[rid] + 1e-6)
-        return np.where(ok, delta, np.inf), np.where(ok, urg, 0.0)
-
-    def relocate(self, max_moves: int, max_sweeps: int) -> None:
-        """Move a task, or a run of 2-3 consecutive tasks (or-opt), to the
-        place (any plan, its own included) where the fleet cost drops most;
-        sweep until a sweep changes nothing or the move budget is spent."""
-        moves = 0
-        improved = True
-        seg_lengths = (1, 2, 3) if self.kappa == 0 else (1,)
-        self._flatten()
-        sweeps = 0
-        while improved and moves < max_moves and sweeps < max_sweeps:
-            improved = False
-            sweeps += 1
-            for k in seg_lengths:
-                for a in range(self.nv):
-                    i = 0
-                    while i + k <= len(self.routes[a]) and moves < max_moves:
-                        if self._try_move(a, i, k):
-                            moves += 1
-                            improved = True
-                            self._flatten()
-                        else:
-                            i += 1
-
-    def _try_move(self, a: int, i: int, k: int) -> bool:
-        seg = self.routes[a][i:i + k]
-        seq_a = self.routes[a][:i] + self.routes[a][i + k:]
-        Ta, Ua, reta, arr_a = self._stats(a, seq_a)
-        T = self.T.copy()
-        U = self.U.copy()
-        ret = self.ret.copy()
-        T[a], U[a], ret[a] = Ta, Ua, reta
-        F = self.flat
-        other = F["rid"] != a
-        Fo = {key: v[other] for key, v in F.items()}
-        Fa = dict(arr_a, rid=np.full(len(arr_a["prev"]), a))
-        d1, u1 = self._eval_seg(seg, Fo, T, ret)
-        d2, u2 = self._eval_seg(seg, Fa, T, ret)
-        delta = np.concatenate([d1, d2])
-        urg = np.concatenate([u1, u2])
-        rid = np.concatenate([Fo["rid"], Fa["rid"]])
-        pos = np.concatenate([_positions(Fo["rid"]), np.arange(len(d2))])
-        if self.objective is Objective.MINIMAX:
-            order = np.argsort(-T, kind="stable")
-            first = T[order[0]]
-            second = T[order[1]] if self.nv > 1 else 0.0
-            rest = np.where(rid == order[0], second, first)
-            cost = (np.maximum(rest, T[rid] + delta) + _MINIMAX_TIE * (T.sum() + delta)
-                    + self.kappa * (U.sum() + urg))
-        else:
-            cost = T.sum() + delta + self.kappa * (U.sum() + urg)
-        best = int(np.argmin(cost))
-        if not cost[best] < self._internal_cost(self.T, self.U) - 1e-7:
-            return False
-        b, p = int(rid[best]), int(pos[best])
-        if b == a:
-            seq_a[p:p] = seg
-            if seq_a == self.routes[a]:
-                return False
-            self.routes[a] = seq_a
-            self._refresh(a)
-        else:
-            self.routes[a] = seq_a
-            self.routes[b][p:p] = seg
-            self._refresh(a)
-            self._refresh(b)
-        return True
-
-
-def _positions(rid: np.ndarray) -> np.ndarray:
-    """Index of each flat position inside its own plan (rid is sorted)."""
-    if len(rid) == 0:
-        return np.zeros(0, int)
-    starts = np.flatnonzero(np.r_[True, rid[1:] != rid[:-1]])
-    counts = np.diff(np.r_[starts, len(rid)])
-    return np.arange(len(rid)) - np.repeat(starts, counts)
