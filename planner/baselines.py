@@ -6,8 +6,9 @@
   says by how much.
 - ``exact_plan``: every assignment and every order, for tiny instances
   (a lower bound for the routing heuristic: nothing can beat it).
-- ``strong_plan``: OR-Tools routing with guided local search under a time
-  limit, for large instances (optional dependency, extra ``bench``).
+- ``strong_plan``: OR-Tools routing (parallel cheapest insertion, then
+  guided local search) under a time limit, for large instances (optional
+  dependency, extra ``bench``).
 
 Every result is priced with routing.evaluate, the same yardstick as ours.
 Pure: no I/O; strong_plan's time limit is the only clock, and it is the
@@ -128,8 +129,9 @@ def strong_plan(vehicles: Sequence[Vehicle], works: Sequence[Work],
                 objective: Objective = Objective.MINISUM,
                 priority_weight: float = 60.0, urgency: float = 0.0,
                 time_limit: float = 10.0) -> FleetPlan:
-    """OR-Tools routing (cheapest-arc start, guided local search) stopped at
-    ``time_limit`` seconds. Times are integer milliseconds; capabilities
+    """OR-Tools routing (parallel cheapest insertion start, guided local
+    search) stopped at ``time_limit`` seconds. Times are integer
+    milliseconds; capabilities
     become allowed vehicles per node, endurance a time dimension whose last
     arc is the flight home; MINIMAX is a global span cost. The urgency term
     is not modelled (evaluate still prices it)."""
@@ -184,7 +186,12 @@ def strong_plan(vehicles: Sequence[Vehicle], works: Sequence[Work],
         model.VehicleVar(idx).SetValues([-1] + allowed)
         model.AddDisjunction([idx], penalty)
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    # Parallel cheapest insertion, not the usual path-cheapest-arc: with a
+    # span cost the latter starts with every task on one aircraft and guided
+    # local search does not recover in its time at 100 aircraft (100 x 300,
+    # 10 s: makespan 29 438 s against 1 638 s; MiniSum 20 333 s against
+    # 15 840 s), which would flatter any solver compared with it.
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PARALLEL_CHEAPEST_INSERTION
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     params.time_limit.FromMilliseconds(max(1, int(time_limit * 1000)))
     sol = model.SolveWithParameters(params)

@@ -36,6 +36,15 @@ _EPS = 1e-6
 # the task (GRANULAR_K nearest on each side) and at every plan's two ends.
 GRANULAR_FROM = 200
 GRANULAR_K = 12
+# Tail exchanges try every pair of plans at every cut: up to this many tasks.
+TAILS_UP_TO = 400
+TAILS_FLEET_UP_TO = 40
+# Simulated annealing starts at this fraction of the cost / sqrt(tasks) and
+# cools a hundredfold.
+TEMPERATURE = 0.05
+# Ruin and recreate skips each place with this probability when putting a
+# task back (the "blinks" of SISR, Christiaens & Vanden Berghe 2020).
+BLINK = 0.02
 
 
 class FleetSearch:
@@ -75,9 +84,14 @@ class FleetSearch:
         length = np.array([w.length for w in works], float)
         dur = np.array([w.duration for w in works], float)
         self.wtime = length[:, None] / self.speed[None, :] + dur[:, None]   # (W, V)
-        pairs: dict[tuple[frozenset[str], frozenset[str]], bool] = {}
-        self.able = np.array([[pairs.setdefault((w.needs, v.capabilities), can_do(v, w))
-                               for v in vehicles] for w in works], bool).reshape(self.nw, self.nv)
+        # capability matching once per distinct (needs, capabilities) pair
+        needs = sorted({w.needs for w in works}, key=sorted)
+        caps = sorted({v.capabilities for v in vehicles}, key=sorted)
+        table = np.array([[can_do(Vehicle("", (0.0, 0.0), 1.0, c), Work("", (0.0, 0.0), (0.0, 0.0), needs=n))
+                           for c in caps] for n in needs], bool).reshape(len(needs), len(caps))
+        wi = np.array([needs.index(w.needs) for w in works], int)
+        vi = np.array([caps.index(v.capabilities) for v in vehicles], int)
+        self.able = table[wi[:, None], vi[None, :]].reshape(self.nw, self.nv)
         self.dmT = np.ascontiguousarray(self.dm.T)                          # (W+1, W+V)
         self.able_all = self.able.all(axis=1).tolist()    # tasks any aircraft can do
         self.length_l, self.dur_l = length.tolist(), dur.tolist()
@@ -90,6 +104,7 @@ class FleetSearch:
         # tasks related to each task (nearest entries first), for the ruin step
         self.entry = entry
         self.rng = random.Random(seed)
+        self.nprng = np.random.default_rng(seed)
         self.routes: list[list[int]] = [[] for _ in vehicles]
         self.T = np.zeros(self.nv)          # plan time
         self.U = np.zeros(self.nv)          # Σ p · done (urgency term, unscaled)
@@ -367,38 +382,64 @@ class FleetSearch:
             if len(hit):
                 b1[hit], b2[hit] = _two_smallest(sc[hit])
 
-    # -- stage 2: relocate / or-opt -------------------------------------------
-    def relocate(self, max_moves: int, max_sweeps: int, seg_lengths: Sequence[int] = (1, 2, 3)) -> int:
+    # -- stage 2: local search -------------------------------------------------
+    def local_search(self, max_moves: int, max_sweeps: int, plans: set[int] | None = None) -> None:
+        """Relocate / or-opt, then tail exchanges (small fleets and instances
+        only, as every pair of plans is tried at every cut), again while
+        they help."""
+        self.relocate(max_moves, max_sweeps, plans=plans)
+        if self.nw > TAILS_UP_TO or self.nv > TAILS_FLEET_UP_TO:
+            return
+        for _ in range(max_sweeps):
+            changed = self.exchange_tails(2)
+            if not changed or not self.relocate(max_moves, max_sweeps, plans=changed):
+                break
+
+
+    def relocate(self, max_moves: int, max_sweeps: int, seg_lengths: Sequence[int] = (1, 2, 3),
+                 plans: set[int] | None = None) -> int:
         """Move a task, or a run of 2-3 consecutive tasks (or-opt), to the
         place (any plan, its own included) where the fleet cost drops most;
-        sweep until a sweep changes nothing or the budget is spent; after the
-        first sweep only plans that changed in the last one are swept
-        again. Returns the number of moves made."""
+        sweep until a sweep changes nothing or the budget is spent. After
+        the first sweep only runs starting at a task next to a change of the
+        last sweep are tried again ("don't look" marks). ``plans``: the
+        plans whose tasks start marked (None: all). Returns the number of
+        moves made."""
         moves = 0
         if self.kappa:
             seg_lengths = (1,)
-        dirty = set(range(self.nv))
+        look = {j for r in (range(self.nv) if plans is None else plans) for j in self.routes[r]}
         sweeps = 0
-        while dirty and moves < max_moves and sweeps < max_sweeps:
+        while look and moves < max_moves and sweeps < max_sweeps:
             sweeps += 1
-            changed: set[int] = set()
+            again: set[int] = set()
             for k in seg_lengths:
-                for a in sorted(dirty):
+                for a in range(self.nv):
+                    route = self.routes[a]
                     i = 0
-                    while i + k <= len(self.routes[a]) and moves < max_moves:
-                        b = self._try_move(a, i, k)
-                        if b is None:
+                    while i + k <= len(route) and moves < max_moves:
+                        if route[i] not in look:
                             i += 1
-                        else:
-                            moves += 1
-                            changed.update((a, b))
-            dirty = changed      # later sweeps start from plans that changed
+                            continue
+                        seg = route[i:i + k]
+                        moved = self._try_move(a, i, k)
+                        if moved is None:
+                            i += 1
+                            continue
+                        moves += 1
+                        b, p = moved
+                        route = self.routes[a]
+                        again.update(seg)
+                        again.update(route[max(0, i - 1):i + 1])
+                        again.update(self.routes[b][max(0, p - 1):p + k + 1])
+                        look.update(again)
+            look = again
         return moves
 
-    def _try_move(self, a: int, i: int, k: int) -> int | None:
+    def _try_move(self, a: int, i: int, k: int) -> tuple[int, int] | None:
         """Best place in the fleet for the run of ``k`` tasks at index ``i``
         of plan ``a``; make the move if it lowers the cost and return the
-        plan it went to (None: no move)."""
+        plan and index it went to (None: no move)."""
         route = self.routes[a]
         seg = route[i:i + k]
         o = self.off_l[a]
@@ -410,13 +451,15 @@ class FleetSearch:
         old = self.Ff[0]
         gain = (float(old[o + i]) + body + float(old[o + i + k])
                 - dm[before][after] / s)
-        T = self.T.copy()
-        T[a] -= gain
-        ret = self.ret.copy()
-        if after == self.nw:
-            ret[a] = self.home_l[before][a] if i else 0.0
-        if i + k < len(route) or i > 0:
-            if T[a] + ret[a] > self.endur[a] + _EPS:
+        plain = not (self.minimax or self.kappa or self.bounded)
+        T, ret = self.T, self.ret
+        if not plain:              # the fleet's times with the run taken out
+            T = T.copy()
+            T[a] -= gain
+            ret = ret.copy()
+            if after == self.nw:
+                ret[a] = self.home_l[before][a] if i else 0.0
+            if (i + k < len(route) or i > 0) and T[a] + ret[a] > self.endur[a] + _EPS:
                 return None        # taking the run out would strand the aircraft
         idx, places, rid, inv, valid = self._candidates(seg[0], seg[-1])
         if self.kappa:
@@ -438,18 +481,23 @@ class FleetSearch:
             delta, urg = self._place_eval(seg, rid, inv, places,
                                           valid & ((idx < o + i) | (idx > o + i + k)), T, ret)
             n1 = len(delta)
-        if self.minimax:
-            top = int(np.argmax(T))
-            first = T[top]
-            second = np.partition(T, -2)[-2] if self.nv > 1 else 0.0
-            rest = np.where(rid == top, second, first)
-            cost = (np.maximum(rest, T[rid] + delta) + MINIMAX_TIE * (T.sum() + delta)
-                    + self.kappa * (Usum + urg))
+        if plain:                  # MINISUM: better iff it adds less than it saved
+            f = int(np.argmin(delta))
+            if not delta[f] < gain - 1e-7:
+                return None
         else:
-            cost = T.sum() + delta + self.kappa * (Usum + urg)
-        f = int(np.argmin(cost))
-        if not cost[f] < self.cost() - 1e-7:
-            return None
+            if self.minimax:
+                top = int(np.argmax(T))
+                first = T[top]
+                second = np.partition(T, -2)[-2] if self.nv > 1 else 0.0
+                rest = np.where(rid == top, second, first)
+                cost = (np.maximum(rest, T[rid] + delta) + MINIMAX_TIE * (T.sum() + delta)
+                        + self.kappa * (Usum + urg))
+            else:
+                cost = T.sum() + delta + self.kappa * (Usum + urg)
+            f = int(np.argmin(cost))
+            if not cost[f] < self.cost() - 1e-7:
+                return None
         rest_a = route[:i] + route[i + k:]
         if f >= n1:                       # own plan, exact (urgency) branch
             p = f - n1
@@ -458,7 +506,7 @@ class FleetSearch:
                 return None
             self.routes[a] = rest_a
             self._refresh(a)
-            return a
+            return a, p
         slot = int(idx[f])
         b = int(self.Frid[slot])
         p = slot - self.off_l[b]
@@ -467,17 +515,99 @@ class FleetSearch:
             rest_a[p:p] = seg
             self.routes[a] = rest_a
             self._refresh(a)
+            return a, p
         else:
             self.routes[a] = rest_a
             self.routes[b][p:p] = seg
             self._refresh(a)
             self._refresh(b)
-        return b
+        return b, p
+
+    # -- stage 2b: exchange tails (2-opt*) --------------------------------
+    def _tails(self, r: int) -> tuple[np.ndarray, ...]:
+        """Plan r cut before each of its places k: (node flown from, first
+        task of the tail (W if none), time of the head, metres and seconds
+        of work of the tail from its first entry on, tail doable by each
+        aircraft (bool, places x aircraft), tail's last node)."""
+        seq = self.routes[r]
+        o, n = self.off_l[r], len(seq) + 1
+        prev, nxt = self.Fi[0, o:o + n], self.Fi[1, o:o + n]
+        head = self.Ff[1, o:o + n]
+        metres = np.zeros(n)
+        work = np.zeros(n)
+        able = np.ones((n, self.nv), bool)
+        for k in range(n - 2, -1, -1):
+            j = seq[k]
+            inner = self.dm_l[j][seq[k + 1]] if k + 1 < len(seq) else 0.0
+            metres[k] = metres[k + 1] + self.length_l[j] + inner
+            work[k] = work[k + 1] + self.dur_l[j]
+            able[k] = able[k + 1] & self.able[j]
+        last = seq[-1] if seq else self.nw + r
+        return prev, nxt, head, metres, work, able, last
+
+    def exchange_tails(self, max_passes: int) -> set[int]:
+        """2-opt* between every two plans: plan a keeps its head and flies
+        b's tail, b keeps its head and flies a's (a whole plan may change
+        hands). The best improving exchange of each pair is made; passes
+        repeat while one helps. Not with urgency (done times of whole
+        tails move). Returns the plans changed."""
+        changed: set[int] = set()
+        if self.kappa or self.nv < 2:
+            return changed
+        for _ in range(max_passes):
+            improved = False
+            tails = {r: self._tails(r) for r in range(self.nv)}
+            for a in range(self.nv):
+                for b in range(a + 1, self.nv):
+                    if not (self.routes[a] or self.routes[b]):
+                        continue
+                    if self._exchange(a, b, tails[a], tails[b]):
+                        improved = True
+                        changed.update((a, b))
+                        tails[a], tails[b] = self._tails(a), self._tails(b)
+            if not improved:
+                break
+        return changed
+
+    def _exchange(self, a: int, b: int, ta: tuple, tb: tuple) -> bool:
+        pa, na, ha, ma, wa, able_a, last_a = ta
+        pb, nb, hb, mb, wb, able_b, last_b = tb
+        ia, ib = 1.0 / self.speed_l[a], 1.0 / self.speed_l[b]
+        # new a = head_a(i) + tail_b(j); new b = head_b(j) + tail_a(i)
+        Ta = ha[:, None] + (self.dm[pa[:, None], nb[None, :]] + mb[None, :]) * ia + wb[None, :]
+        Tb = hb[None, :] + (self.dm[pb[None, :], na[:, None]] + ma[:, None]) * ib + wa[:, None]
+        ok = able_b[None, :, a] & able_a[:, None, b]
+        if self.bounded:
+            end_a = np.where(nb[None, :] != self.nw, last_b, pa[:, None])
+            end_b = np.where(na[:, None] != self.nw, last_a, pb[None, :])
+            ok &= Ta + self.home_s[end_a, a] <= self.endur[a] + _EPS
+            ok &= Tb + self.home_s[end_b, b] <= self.endur[b] + _EPS
+        ok[-1, -1] = False                     # nothing exchanged
+        if self.minimax:
+            others = np.delete(self.T, [a, b])
+            rest = others.max(initial=0.0)
+            total = self.T.sum() - self.T[a] - self.T[b]
+            cost = np.maximum(rest, np.maximum(Ta, Tb)) + MINIMAX_TIE * (total + Ta + Tb)
+        else:
+            cost = Ta + Tb + (self.T.sum() - self.T[a] - self.T[b])
+        cost = np.where(ok, cost, np.inf)
+        f = int(np.argmin(cost))
+        i, j = divmod(f, cost.shape[1])
+        if not cost[i, j] < self.cost() - 1e-7:
+            return False
+        ra, rb = self.routes[a], self.routes[b]
+        self.routes[a], self.routes[b] = ra[:i] + rb[j:], rb[:j] + ra[i:]
+        self._refresh(a)
+        self._refresh(b)
+        return True
 
     # -- stage 3: ruin and recreate -------------------------------------------
-    def _insert_one(self, j: int) -> bool:
-        """Put task j at its cheapest place in the fleet (False: none fits)."""
+    def _insert_one(self, j: int, blink: float = 0.0) -> bool:
+        """Put task j at its cheapest place in the fleet (False: none fits);
+        each place is skipped with probability ``blink`` (diversity)."""
         idx, places, rid, inv, valid = self._candidates(j, j)
+        if blink:
+            valid = valid & (self.nprng.random(len(valid)) >= blink)
         d, u = self._place_eval([j], rid, inv, places, valid, self.T, self.ret)
         sc = self._insert_scores(d, u, self.T[rid])
         f = int(np.argmin(sc))
@@ -490,25 +620,27 @@ class FleetSearch:
         self._refresh(r)
         return True
 
-    def ruin_recreate(self, iterations: int, max_remove: int | None = None) -> None:
+    def ruin_recreate(self, iterations: int, max_remove: int | None = None) -> set[int]:
         """Large neighbourhood search: ``iterations`` rounds of take out
         1..max_remove related tasks and reinsert them cheapest first place;
         simulated annealing accepts a worse plan now and then so the search
-        leaves local optima; the best plan seen is kept."""
+        leaves local optima; the best plan seen is kept. Returns the plans
+        it changed."""
         if iterations <= 0 or self.nw < 2:
-            return
+            return set()
         if max_remove is None:
             max_remove = max(3, min(12, self.nw // 3))
         rng = self.rng
         served = [j for r in self.routes for j in r]
         if not served:
-            return
+            return set()
         where = self._where()
         unplaced = sorted(set(range(self.nw)) - set(where))
         cur_key = (len(unplaced), self.cost())
         best_key, best_routes = cur_key, [list(r) for r in self.routes]
+        start = [list(r) for r in self.routes]
         near = self._neighbours(max_remove)
-        t0 = 0.02 * cur_key[1] / max(1, self.nw) ** 0.5
+        t0 = TEMPERATURE * cur_key[1] / max(1, self.nw) ** 0.5
         t1 = t0 / 100.0
         for it in range(iterations):
             temp = t0 * (t1 / t0) ** (it / max(1, iterations - 1))
@@ -527,7 +659,7 @@ class FleetSearch:
                 order.sort(key=lambda j: -float(self.dm[self.nw:, j].min()))
             left = []
             for j in order:
-                if not self._insert_one(j):
+                if not self._insert_one(j, BLINK):
                     left.append(j)
             feasible = all(not self.routes[r] or self.T[r] + self.ret[r] <= self.endur[r] + _EPS
                            for r in touched)
@@ -543,10 +675,12 @@ class FleetSearch:
                     if self.routes[r] != saved[r]:
                         self.routes[r] = saved[r]
                         self._refresh(r)
+        changed = {r for r in range(self.nv) if start[r] != best_routes[r]}
         for r in range(self.nv):
             if self.routes[r] != best_routes[r]:
                 self.routes[r] = best_routes[r]
                 self._refresh(r)
+        return changed
 
     def _ruin_pick(self, q: int, near: np.ndarray, where: dict[int, int]) -> list[int]:
         """Up to ``q`` planned tasks to take out, one of three ways: a task

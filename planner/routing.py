@@ -226,11 +226,11 @@ def plan_fleet(
     from planner.route_search import FleetSearch, default_search_rounds
     search = FleetSearch(vehicles, works, objective, urgency, seed)
     search.insert_all()
-    search.relocate(max_moves, max_sweeps)
+    search.local_search(max_moves, max_sweeps)
     rounds = default_search_rounds(len(vehicles), len(works)) if search_rounds is None else search_rounds
     if rounds > 0:
-        search.ruin_recreate(rounds)
-        search.relocate(max_moves, max_sweeps)
+        changed = search.ruin_recreate(rounds)
+        search.local_search(max_moves, max_sweeps, plans=changed)
     routes = {v.name: tuple(works[j].name for j in search.routes[r])
               for r, v in enumerate(vehicles)}
     return evaluate(vehicles, works, routes, objective, priority_weight, urgency)

@@ -1,6 +1,19 @@
 """Benchmark planner.routing against exact and strong baselines on seeded
-random instances: compute time and cost gap. Prints a table and the machine,
-writes out/bench_allocation.json. Options: --help."""
+random instances: compute time and cost gap, several seeds per size (mean
+and worst gap), both objectives. Prints a table, the aims met or not and
+the machine; writes out/bench_allocation.json. Options: --help.
+
+Rows:
+- one task per aircraft (tasks <= aircraft): the paper's greedy (the
+  planner's default) and ``one_per_vehicle="optimal"``, both against the
+  exact assignment (scipy linear_sum_assignment). Gap on seconds flown, only
+  over seeds where both serve the same number of tasks (the greedy can
+  serve fewer: a multirotor may take the one task a fixed wing could do);
+  the served counts are printed.
+- several tasks per aircraft, small: against the exact optimum (enumeration).
+- several tasks per aircraft, large: against OR-Tools given 100x our wall
+  time on the same instance in the same run (so machine load hits both).
+"""
 
 from __future__ import annotations
 
@@ -11,17 +24,21 @@ import platform
 import random
 import sys
 import time
+import timeit
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from planner.baselines import (  # noqa: E402
-    exact_plan, optimal_pairs, paper_total, strong_plan,
-)
+from planner.baselines import exact_plan, optimal_pairs, paper_total, strong_plan  # noqa: E402
 from planner.routing import Objective, Vehicle, Work, paper_greedy, plan_fleet  # noqa: E402
 
 W = 60.0   # priority_weight, the mission default
+SIZES = [(3, 2, "paper"), (5, 5, "paper"), (10, 10, "paper"), (30, 25, "paper"),
+         (2, 6, "exact"), (3, 7, "exact"),
+         (10, 30, "strong"), (30, 100, "strong"), (100, 300, "strong"), (100, 1000, "strong")]
+AIM_GAP_PCT = 5.0
+AIM_BIG_S = 1.0
 
 
 def instance(nv: int, nw: int, seed: int, area: float = 5000.0) -> tuple[list[Vehicle], list[Work]]:
@@ -43,9 +60,10 @@ def instance(nv: int, nw: int, seed: int, area: float = 5000.0) -> tuple[list[Ve
 
 
 def timed(fn, *a, **k):
-    t = time.perf_counter()
+    """(result, wall ms, CPU ms of this process)."""
+    c, t = time.process_time(), time.perf_counter()
     out = fn(*a, **k)
-    return out, (time.perf_counter() - t) * 1000.0
+    return out, (time.perf_counter() - t) * 1000.0, (time.process_time() - c) * 1000.0
 
 
 def flight(plan, works) -> float:
@@ -56,6 +74,8 @@ def flight(plan, works) -> float:
 
 
 def machine() -> dict:
+    """CPU, cores, versions, load, and a reference loop's time (10 µs on an
+    idle recent x86 core): figures from a loaded machine scale with it."""
     cpu = platform.processor() or ""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -64,7 +84,10 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    info = {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
+    info = {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "loadavg": [round(x, 2) for x in os.getloadavg()],
+            "ref_loop_us": round(min(timeit.repeat("sum(range(1000))", number=200, repeat=5))
+                                 / 200 * 1e6, 1)}
     for mod in ("numpy", "scipy", "ortools"):
         try:
             info[mod] = __import__(mod).__version__
@@ -73,83 +96,148 @@ def machine() -> dict:
     return info
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--seeds", type=int, default=3, help="instances per size")
-    ap.add_argument("--strong-cap", type=float, default=20.0,
-                    help="max seconds for OR-Tools per instance (else 100x ours)")
-    ap.add_argument("--out", default=str(ROOT / "out" / "bench_allocation.json"))
-    args = ap.parse_args()
-    rows = []
-    sizes = [(3, 2, "lsa"), (5, 5, "lsa"), (10, 10, "lsa"), (3, 7, "exact"),
-             (10, 30, "strong"), (30, 100, "strong"), (100, 300, "strong"), (100, 1000, "strong")]
-    for nv, nw, kind in sizes:
-        objectives = [Objective.MINISUM] if nw <= nv or nw >= 300 else list(Objective)
-        for obj in objectives:
-            for seed in range(args.seeds):
-                vs, ws = instance(nv, nw, 1000 * nv + nw + seed)
-                if kind == "lsa":
-                    # the paper's problem: our answer is its greedy; base = exact LSA
-                    pairs, ours_ms = timed(paper_greedy, vs, ws, W)
-                    best, base_ms = timed(optimal_pairs, vs, ws, W)
-                    ours_c, base_c = paper_total(vs, ws, pairs, W), paper_total(vs, ws, best, W)
-                    opt_plan = plan_fleet(vs, ws, obj, W, one_per_vehicle="optimal")
-                    opt_c = paper_total(vs, ws, [(int(v[1:]), int(r[0][1:]))
-                                                 for v, r in opt_plan.routes.items() if r], W)
-                    # gap on seconds flown (the priority bonus removed), same
-                    # number of tasks served or the gap is not comparable
-                    bonus = lambda ps: W * sum(ws[w].priority for _, w in ps)  # noqa: E731
-                    ours_c, opt_c = ours_c + bonus(pairs), opt_c + bonus(best)
-                    base_c = base_c + bonus(best)
-                    denom = abs(base_c) or 1.0
-                    rows.append(dict(size=f"{nv}x{nw}", objective="paper", seed=seed,
-                                     ours_ms=ours_ms, baseline="linear_sum_assignment",
-                                     base_ms=base_ms, ours=ours_c, base=base_c,
-                                     gap_pct=100 * (ours_c - base_c) / denom,
-                                     optimal_mode_gap_pct=100 * (opt_c - base_c) / denom,
-                                     served=(len(pairs), len(best))))
-                    continue
-                plan, ours_ms = timed(plan_fleet, vs, ws, obj, W)
-                if kind == "exact":
-                    base, base_ms = timed(exact_plan, vs, ws, obj, W)
-                    name = "exact (enumeration)"
-                else:
-                    limit = min(args.strong_cap, max(1.0, 100 * ours_ms / 1000))
-                    base, base_ms = timed(strong_plan, vs, ws, obj, W, time_limit=limit)
-                    name = f"OR-Tools GLS {limit:.0f}s"
-                o, b = flight(plan, ws), flight(base, ws)
-                rows.append(dict(size=f"{nv}x{nw}", objective=obj.value, seed=seed,
-                                 ours_ms=ours_ms, baseline=name, base_ms=base_ms,
-                                 ours=o, base=b, gap_pct=100 * (o - b) / abs(b),
-                                 served=(len(ws) - len(plan.unassigned),
-                                         len(ws) - len(base.unassigned))))
-                print(f"  {rows[-1]['size']:>9} {obj.value:7} seed {seed}: ours {ours_ms:8.1f} ms "
-                      f"gap {rows[-1]['gap_pct']:+6.2f} %", file=sys.stderr, flush=True)
-    info = machine()
-    print(f"machine: {info}")
-    print(f"{'size':>9} {'objective':9} {'ours ms':>9} {'baseline':24} {'base ms':>9} "
-          f"{'gap % mean':>10} {'gap % max':>9}")
+def one_per_vehicle_row(vs, ws, seed) -> dict:
+    """The paper's greedy and the optimal option against the exact assignment."""
+    pairs, ours_ms, ours_cpu = timed(paper_greedy, vs, ws, W)
+    best, base_ms, _ = timed(optimal_pairs, vs, ws, W)
+    opt_plan = plan_fleet(vs, ws, Objective.MINISUM, W, one_per_vehicle="optimal")
+    index = {v.name: i for i, v in enumerate(vs)}
+    wdex = {w.name: j for j, w in enumerate(ws)}
+    opt = [(index[v], wdex[r[0]]) for v, r in opt_plan.routes.items() if r]
+
+    def seconds(ps):     # Σ paper cost with the priority bonus added back
+        return paper_total(vs, ws, ps, W) + W * sum(ws[j].priority for _, j in ps)
+    base = seconds(best)
+    return dict(ours_ms=ours_ms, ours_cpu_ms=ours_cpu, base_ms=base_ms,
+                baseline="linear_sum_assignment",
+                ours=seconds(pairs), base=base, optimal_mode=seconds(opt),
+                served=(len(pairs), len(best)), optimal_mode_served=len(opt))
+
+
+def routing_row(vs, ws, obj, kind, strong_cap) -> dict:
+    plan, ours_ms, ours_cpu = timed(plan_fleet, vs, ws, obj, W)
+    if kind == "exact":
+        base, base_ms, _ = timed(exact_plan, vs, ws, obj, W)
+        name = "exact (enumeration)"
+    else:
+        limit = max(0.01, 100 * ours_ms / 1000)
+        if strong_cap is not None:
+            limit = min(limit, strong_cap)
+        base, base_ms, _ = timed(strong_plan, vs, ws, obj, W, time_limit=limit)
+        name = f"OR-Tools {limit / (ours_ms / 1000):.0f}x our time"
+    return dict(ours_ms=ours_ms, ours_cpu_ms=ours_cpu, base_ms=base_ms, baseline=name,
+                ours=flight(plan, ws), base=flight(base, ws),
+                served=(len(ws) - len(plan.unassigned), len(ws) - len(base.unassigned)))
+
+
+def gap(a: float, b: float) -> float:
+    return 100.0 * (a - b) / abs(b) if b else 0.0
+
+
+def summarise(rows: list[dict]) -> list[dict]:
     groups: dict[tuple[str, str], list[dict]] = {}
     for r in rows:
         groups.setdefault((r["size"], r["objective"]), []).append(r)
-    summary = []
+    out = []
     for (size, obj), rs in groups.items():
-        g = [r["gap_pct"] for r in rs]
-        s = dict(size=size, objective=obj, ours_ms=max(r["ours_ms"] for r in rs),
-                 baseline=rs[0]["baseline"], base_ms=max(r["base_ms"] for r in rs),
-                 gap_mean=sum(g) / len(g), gap_max=max(g))
-        if "optimal_mode_gap_pct" in rs[0]:
-            s["optimal_mode_gap_max"] = max(r["optimal_mode_gap_pct"] for r in rs)
-        summary.append(s)
-        print(f"{size:>9} {obj:9} {s['ours_ms']:9.1f} {s['baseline']:24} {s['base_ms']:9.1f} "
-              f"{s['gap_mean']:10.2f} {s['gap_max']:9.2f}"
-              + (f"   (one_per_vehicle='optimal': {s['optimal_mode_gap_max']:.2f} %)"
-                 if "optimal_mode_gap_max" in s else ""))
+        same = [r for r in rs if r["served"][0] == r["served"][1]]
+        g = [gap(r["ours"], r["base"]) for r in same]
+        s = dict(size=size, objective=obj, seeds=len(rs), baseline=rs[0]["baseline"],
+                 ours_ms_max=max(r["ours_ms"] for r in rs),
+                 ours_cpu_ms_max=max(r["ours_cpu_ms"] for r in rs),
+                 base_ms_max=max(r["base_ms"] for r in rs),
+                 served=f"{sum(r['served'][0] for r in rs)}/{sum(r['served'][1] for r in rs)}",
+                 gap_mean=sum(g) / len(g) if g else None, gap_max=max(g) if g else None)
+        if "optimal_mode" in rs[0]:
+            og = [gap(r["optimal_mode"], r["base"]) for r in rs]
+            s["optimal_mode_gap_max"] = max(og)
+            s["optimal_mode_served"] = f"{sum(r['optimal_mode_served'] for r in rs)}/" \
+                                       f"{sum(r['served'][1] for r in rs)}"
+        out.append(s)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=5, help="instances per size up to 100 tasks")
+    ap.add_argument("--large-seeds", type=int, default=3, help="instances per size above 100 tasks")
+    ap.add_argument("--strong-cap", type=float, default=None,
+                    help="cap OR-Tools' time (s) below 100x ours, for a quick look; "
+                         "the aim is only judged without it")
+    ap.add_argument("--max-tasks", type=int, default=1000, help="skip sizes with more tasks")
+    ap.add_argument("--min-tasks", type=int, default=0, help="skip sizes with fewer tasks")
+    ap.add_argument("--out", default=str(ROOT / "out" / "bench_allocation.json"))
+    args = ap.parse_args()
+    info = machine()
+    started = time.perf_counter()
+    rows = []
+    for nv, nw, kind in SIZES:
+        if not args.min_tasks <= nw <= args.max_tasks:
+            continue
+        objectives = ["paper"] if kind == "paper" else list(Objective)
+        for obj in objectives:
+            for seed in range(args.seeds if nw <= 100 else args.large_seeds):
+                vs, ws = instance(nv, nw, 1000 * nv + nw + seed)
+                if kind == "paper":
+                    row = one_per_vehicle_row(vs, ws, seed)
+                else:
+                    row = routing_row(vs, ws, obj, kind, args.strong_cap)
+                row.update(size=f"{nv}x{nw}", objective=obj if kind == "paper" else obj.value,
+                           seed=seed)
+                rows.append(row)
+                print(f"  {row['size']:>9} {row['objective']:7} seed {seed}: ours {row['ours_ms']:8.1f} ms "
+                      f"(CPU {row['ours_cpu_ms']:7.1f}) gap {gap(row['ours'], row['base']):+6.2f} % "
+                      f"served {row['served']}", file=sys.stderr, flush=True)
+    summary = summarise(rows)
+    print(f"machine: {info['cpu']}, {info['cores']} cores, Python {info['python']}, "
+          f"numpy {info['numpy']}, scipy {info['scipy']}, ortools {info['ortools']}; "
+          f"load average {info['loadavg']}, reference loop {info['ref_loop_us']} µs "
+          f"(about 10 µs idle); bench took {time.perf_counter() - started:.0f} s")
+    print(f"{'size':>9} {'objective':9} {'seeds':>5} {'ours ms':>9} {'CPU ms':>8} {'baseline':26} "
+          f"{'base ms':>9} {'served':>9} {'gap % mean':>10} {'worst':>7}")
+    for s in summary:
+        gm = "-" if s["gap_mean"] is None else f"{s['gap_mean']:.2f}"
+        gx = "-" if s["gap_max"] is None else f"{s['gap_max']:.2f}"
+        print(f"{s['size']:>9} {s['objective']:9} {s['seeds']:5} {s['ours_ms_max']:9.1f} "
+              f"{s['ours_cpu_ms_max']:8.1f} {s['baseline']:26} {s['base_ms_max']:9.1f} "
+              f"{s['served']:>9} {gm:>10} {gx:>7}"
+              + (f"   optimal option: worst {s['optimal_mode_gap_max']:.2f} %, served "
+                 f"{s['optimal_mode_served']}" if "optimal_mode_gap_max" in s else ""))
+    aims = aims_met(summary, args.strong_cap)
+    print("aims: " + "; ".join(f"{k}: {v}" for k, v in aims.items()))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(dict(machine=info, summary=summary, runs=rows), indent=1))
+    out.write_text(json.dumps(dict(machine=info, summary=summary, aims=aims, runs=rows), indent=1))
     print(f"wrote {out}")
     return 0
+
+
+def aims_met(summary: list[dict], strong_cap: float | None) -> dict[str, str]:
+    """The issue's three aims, judged on this run's worst cases."""
+    paper = [s for s in summary if s["objective"] == "paper"]
+    routing = [s for s in summary if s["objective"] != "paper" and s["gap_max"] is not None]
+    big = [s for s in summary if s["size"] == "100x1000"]
+    aims = {}
+    if paper:
+        worst = max(abs(s["optimal_mode_gap_max"]) for s in paper)
+        greedy = max((s["gap_max"] for s in paper if s["gap_max"] is not None), default=0.0)
+        aims["0 % where one task per aircraft is exact"] = (
+            f"{'yes' if worst < 1e-9 else 'NO'} with one_per_vehicle='optimal' "
+            f"(paper's greedy, the default: worst {greedy:.1f} %)")
+    if routing:
+        worst = max(routing, key=lambda s: s["gap_max"])
+        ok = worst["gap_max"] < AIM_GAP_PCT
+        aims[f"< {AIM_GAP_PCT:g} % against exact / OR-Tools at 100x our time"] = (
+            f"{'yes' if ok else 'NO'} (worst {worst['gap_max']:.2f} % at {worst['size']} "
+            f"{worst['objective']}"
+            + (f"; OR-Tools capped at {strong_cap:g} s: see the baseline column for the "
+               f"time ratio it really had" if strong_cap else "") + ")")
+    if big:
+        cpu = max(s["ours_cpu_ms_max"] for s in big) / 1000
+        wall = max(s["ours_ms_max"] for s in big) / 1000
+        aims[f"100 x 1000 under {AIM_BIG_S:g} s"] = (
+            f"{'yes' if cpu < AIM_BIG_S else 'NO'} (CPU {cpu:.2f} s, wall {wall:.2f} s)")
+    return aims
 
 
 if __name__ == "__main__":

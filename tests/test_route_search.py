@@ -1,0 +1,119 @@
+"""planner.route_search: every stage keeps plans feasible and its own books
+right, never makes the plan worse, and lands close to the exact optimum on
+small seeded instances (bounds fixed in advance, not read off our output)."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+
+from planner import route_search
+from planner.baselines import exact_plan
+from planner.route_search import FleetSearch, default_search_rounds
+from planner.routing import Objective, Vehicle, Work, can_do, plan_fleet, route_timing
+
+FW = frozenset({"fixedwing"})
+MR = frozenset({"multirotor"})
+
+
+def fleet(seed: int, nv: int, nw: int, endurance: bool = True):
+    """Mixed fleet, lane tasks, some multirotor-only; with ``endurance``,
+    tight limits and a home far from some tasks, so removals can strand."""
+    rng = random.Random(seed)
+    vs = [Vehicle(f"v{i}", (rng.uniform(0, 3000), rng.uniform(0, 3000)), rng.choice([10.0, 15.0]),
+                  MR if i % 3 == 0 else FW,
+                  endurance=rng.uniform(250, 600) if endurance else math.inf,
+                  home=(0.0, 0.0) if endurance else None)
+          for i in range(nv)]
+    ws = []
+    for j in range(nw):
+        e = (rng.uniform(0, 3000), rng.uniform(0, 3000))
+        ws.append(Work(f"w{j}", e, (e[0] + rng.uniform(-200, 200), e[1] + rng.uniform(-200, 200)),
+                       length=rng.uniform(50, 400), duration=rng.choice([0.0, 10.0]),
+                       priority=float(rng.choice([0, 1, 2])), needs=MR if j % 4 == 0 else frozenset()))
+    return vs, ws
+
+
+def check_books(search: FleetSearch, vs, ws) -> None:
+    """The search's running totals and place table agree with a fresh
+    computation from its routes, and every plan is feasible."""
+    seen = [j for r in search.routes for j in r]
+    assert len(seen) == len(set(seen))
+    for r, (v, seq) in enumerate(zip(vs, search.routes)):
+        done, t, back = route_timing(v, [ws[j] for j in seq])
+        assert search.T[r] == pytest.approx(t, abs=1e-6)
+        assert search.ret[r] == pytest.approx(back, abs=1e-6)
+        assert search.U[r] == pytest.approx(sum(ws[j].priority * d for j, d in zip(seq, done)), abs=1e-6)
+        assert all(can_do(v, ws[j]) for j in seq)
+        if seq:
+            assert t + back <= v.endurance + 1e-6
+        o, n = search.off_l[r], len(seq) + 1
+        _, _, _, places = search._stats(r, seq)
+        assert search.Fi[0, o:o + n].tolist() == places[0]
+        assert search.Fi[1, o:o + n].tolist() == places[1]
+        assert search.Ff[0, o:o + n] == pytest.approx(places[2])
+        assert search.Fvalid[o:o + n].all() and not search.Fvalid[o + n:o + int(search.cap[r])].any()
+        assert [int(search.slot_of[j]) for j in seq] == list(range(o, o + n - 1))
+
+
+@pytest.mark.parametrize("objective", list(Objective))
+@pytest.mark.parametrize("urgency", [0.0, 0.5])
+def test_every_stage_feasible_consistent_and_never_worse(objective, urgency):
+    for seed in range(3):
+        vs, ws = fleet(seed, 4, 30)
+        s = FleetSearch(vs, ws, objective, urgency, seed)
+        s.insert_all()
+        check_books(s, vs, ws)
+        served = sum(len(r) for r in s.routes)
+        assert 0 < served < len(ws)         # endurance binds: some tasks fit nowhere
+        c0 = s.cost()
+        s.relocate(10_000, 4)
+        check_books(s, vs, ws)
+        c1 = s.cost()
+        assert c1 <= c0 + 1e-9
+        s.ruin_recreate(150)
+        check_books(s, vs, ws)
+        # the search keeps its best: never fewer tasks served, never dearer
+        assert sum(len(r) for r in s.routes) >= served
+        if sum(len(r) for r in s.routes) == served:
+            assert s.cost() <= c1 + 1e-9
+
+
+def test_granular_neighbourhood_feasible_and_close_to_full(monkeypatch):
+    # above GRANULAR_FROM tasks moves are priced at nearby places only;
+    # the result must stay feasible and within 3 % of pricing every place
+    vs, ws = fleet(5, 12, 260, endurance=False)
+    kw = dict(search_rounds=20)
+    granular = plan_fleet(vs, ws, **kw)
+    monkeypatch.setattr(route_search, "GRANULAR_FROM", 10_000)
+    full = plan_fleet(vs, ws, **kw)
+    assert granular.unassigned == () and full.unassigned == ()
+    bonus = 60.0 * sum(w.priority for w in ws)
+    assert granular.cost + bonus <= 1.03 * (full.cost + bonus)
+
+
+def test_same_seed_same_plan():
+    vs, ws = fleet(2, 3, 15)
+    a = plan_fleet(vs, ws, Objective.MINIMAX, seed=4)
+    b = plan_fleet(vs, ws, Objective.MINIMAX, seed=4)
+    assert a == b
+    assert default_search_rounds(100, 1000) < default_search_rounds(10, 30)
+
+
+@pytest.mark.parametrize("objective", list(Objective))
+def test_close_to_exact_on_small_instances(objective):
+    # a priori targets: every instance within 2 % of the optimum's seconds
+    # flown, and the mean within 0.5 %
+    gaps = []
+    for seed in range(8):
+        vs, ws = fleet(100 + seed, 3, 7, endurance=False)
+        ours = plan_fleet(vs, ws, objective)
+        ex = exact_plan(vs, ws, objective)
+        assert ours.unassigned == ex.unassigned == ()
+        bonus = 60.0 * sum(w.priority for w in ws)
+        assert ours.cost >= ex.cost - 1e-6          # the optimum is a lower bound
+        gaps.append((ours.cost - ex.cost) / (ex.cost + bonus))
+    assert max(gaps) <= 0.02
+    assert sum(gaps) / len(gaps) <= 0.005
