@@ -6,8 +6,8 @@ built with the paper's two primitives made real: CostInsertTaskToPlan (cost
 of putting a task at the best place of an aircraft's plan) and
 InsertTaskToPlan. Which task goes in next is chosen by regret-2 (the task that
 would lose most by not getting its best aircraft goes first), then the plans
-are improved by relocating tasks (within a plan and across plans) until no
-move helps.
+are improved by local moves (relocate, or-opt, tail exchange) and by ruin and
+recreate; that search lives in planner/route_search.py.
 
 Time of a plan: straight-line flight from the aircraft's position to the
 first task's entry, the task itself (length / speed + duration), then from
@@ -208,7 +208,8 @@ def plan_fleet(
     Algorithm 1 exactly (what allocation.allocate returns), "optimal" the
     exact assignment of the same costs. Otherwise (planner/route_search.py)
     regret-2 insertion, relocate / or-opt local search (at most ``max_moves``
-    improving moves and ``max_sweeps`` passes), then ``search_rounds`` rounds
+    improving moves and ``max_sweeps`` passes) with tail exchanges between
+    plans for small fleets, then ``search_rounds`` rounds
     of ruin and recreate seeded by ``seed`` (None: a number that shrinks
     with the instance, see default_search_rounds). Every bound is a count,
     not a clock: the same input gives the same plan.
