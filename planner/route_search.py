@@ -40,8 +40,11 @@ GRANULAR_K = 12
 TAILS_UP_TO = 400
 TAILS_FLEET_UP_TO = 40
 # Simulated annealing starts at this fraction of the cost / sqrt(tasks) and
-# cools a hundredfold.
+# cools a hundredfold. MINIMAX runs warmer: its cost is one plan's time, full
+# of plateaus where most moves change nothing (10 x 30, four seeds: worst gap
+# to OR-Tools 8.2 % at 0.05, 0.2 % at 0.15).
 TEMPERATURE = 0.05
+TEMPERATURE_MINIMAX = 0.15
 # Ruin and recreate skips each place with this probability when putting a
 # task back (the "blinks" of SISR, Christiaens & Vanden Berghe 2020).
 BLINK = 0.02
@@ -640,7 +643,7 @@ class FleetSearch:
         best_key, best_routes = cur_key, [list(r) for r in self.routes]
         start = [list(r) for r in self.routes]
         near = self._neighbours(max_remove)
-        t0 = TEMPERATURE * cur_key[1] / max(1, self.nw) ** 0.5
+        t0 = (TEMPERATURE_MINIMAX if self.minimax else TEMPERATURE) * cur_key[1] / max(1, self.nw) ** 0.5
         t1 = t0 / 100.0
         for it in range(iterations):
             temp = t0 * (t1 / t0) ** (it / max(1, iterations - 1))
