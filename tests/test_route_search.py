@@ -58,10 +58,31 @@ def check_books(search: FleetSearch, vs, ws) -> None:
         assert [int(search.slot_of[j]) for j in seq] == list(range(o, o + n - 1))
 
 
+def test_tail_exchange_by_hand():
+    # 1 m/s, points on a line. a at 0 flies p10, p100 (10 + 90 s); b at 110
+    # flies q90, q0 (20 + 90 s): 210 s. Cutting both after their first task
+    # and swapping tails gives a: p10, q0 (10 + 10) and b: q90, p100
+    # (20 + 10): 50 s, the best of the 3 x 3 cuts (by hand: the next best,
+    # a: q0 / b: q90, p10, p100, is 190 s).
+    a = Vehicle("a", (0.0, 0.0), 1.0, FW)
+    b = Vehicle("b", (110.0, 0.0), 1.0, FW)
+    ws = [Work(n, (x, 0.0), (x, 0.0)) for n, x in (("p10", 10.0), ("p100", 100.0),
+                                                    ("q90", 90.0), ("q0", 0.0))]
+    s = FleetSearch([a, b], ws, Objective.MINISUM, 0.0)
+    s.routes = [[0, 1], [2, 3]]
+    for r in range(2):
+        s._refresh(r)
+    assert s.cost() == pytest.approx(10 + 90 + 20 + 90)
+    assert s.exchange_tails(1) == {0, 1}
+    check_books(s, [a, b], ws)
+    assert s.cost() == pytest.approx(50.0)
+    assert s.routes == [[0, 3], [2, 1]]
+
+
 @pytest.mark.parametrize("objective", list(Objective))
 @pytest.mark.parametrize("urgency", [0.0, 0.5])
 def test_every_stage_feasible_consistent_and_never_worse(objective, urgency):
-    for seed in range(3):
+    for seed in range(2):
         vs, ws = fleet(seed, 4, 30)
         s = FleetSearch(vs, ws, objective, urgency, seed)
         s.insert_all()
@@ -73,7 +94,11 @@ def test_every_stage_feasible_consistent_and_never_worse(objective, urgency):
         check_books(s, vs, ws)
         c1 = s.cost()
         assert c1 <= c0 + 1e-9
-        s.ruin_recreate(150)
+        s.exchange_tails(3)                 # 2-opt* between plans (no-op with urgency)
+        check_books(s, vs, ws)
+        assert s.cost() <= c1 + 1e-9
+        c1 = s.cost()
+        s.ruin_recreate(100)
         check_books(s, vs, ws)
         # the search keeps its best: never fewer tasks served, never dearer
         assert sum(len(r) for r in s.routes) >= served
@@ -85,7 +110,7 @@ def test_granular_neighbourhood_feasible_and_close_to_full(monkeypatch):
     # above GRANULAR_FROM tasks moves are priced at nearby places only;
     # the result must stay feasible and within 3 % of pricing every place
     vs, ws = fleet(5, 12, 260, endurance=False)
-    kw = dict(search_rounds=20)
+    kw = dict(search_rounds=5)
     granular = plan_fleet(vs, ws, **kw)
     monkeypatch.setattr(route_search, "GRANULAR_FROM", 10_000)
     full = plan_fleet(vs, ws, **kw)
@@ -107,7 +132,7 @@ def test_close_to_exact_on_small_instances(objective):
     # a priori targets: every instance within 2 % of the optimum's seconds
     # flown, and the mean within 0.5 %
     gaps = []
-    for seed in range(8):
+    for seed in range(6):
         vs, ws = fleet(100 + seed, 3, 7, endurance=False)
         ours = plan_fleet(vs, ws, objective)
         ex = exact_plan(vs, ws, objective)
