@@ -81,8 +81,17 @@ class Vehicle:
         self.ap.gcs_failsafe = False
 
     # ------------------------------------------------------------------ wire in
+    def accepts(self, m) -> bool:
+        """GCS_MAVLINK::accept_packet: with SYSID_ENFORCE set, only the GCS
+        SYSID_MYGCS (and radios) is listened to; by default anyone is. What
+        is addressed to another system is left by each server's target check."""
+        if not self.params.get("SYSID_ENFORCE", 0):
+            return True
+        return m.get_type() in ("RADIO", "RADIO_STATUS") or m.get_srcSystem() == int(
+            self.params.get("SYSID_MYGCS", 255))
+
     def handle(self, m, now: float) -> list:
-        if self.link_down:
+        if self.link_down or not self.accepts(m):
             return []
         out = self.missions.handle(m, now)
         out += self.param_server.handle(m, now)

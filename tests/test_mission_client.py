@@ -2,7 +2,7 @@
 vehicle, with messages lost and duplicated on the way (no sockets)."""
 from __future__ import annotations
 
-from planner.link.mission_client import (ACK_TIMEOUT, MAX_RETRIES, MissionDownload,
+from planner.link.mission_client import (COUNT_RESEND, GIVE_UP, ITEM_TIMEOUT, MissionDownload,
                                          MissionUpload, TransferResult)
 from planner.link.wire import MAV, MissionItem
 
@@ -50,14 +50,15 @@ def test_upload_sends_each_requested_item_and_succeeds_on_accept():
 def test_upload_lost_count_is_resent_and_lost_item_is_resent():
     up = MissionUpload(VEHICLE, 1, _items(2))
     up.start(0.0)
-    assert up.tick(ACK_TIMEOUT / 2) == []          # not yet
-    (again,) = up.tick(ACK_TIMEOUT + 0.01)          # MISSION_COUNT was lost
+    assert up.tick(COUNT_RESEND / 2) == []         # not yet
+    (again,) = up.tick(COUNT_RESEND + 0.01)         # MISSION_COUNT was lost
     assert again.get_type() == "MISSION_COUNT"
     up.handle(_request(0), 2.0)
-    (resent,) = up.tick(10.0)                       # the vehicle's next request was lost
+    assert up.tick(2.0 + ITEM_TIMEOUT / 2) == []
+    (resent,) = up.tick(2.0 + ITEM_TIMEOUT + 0.01)  # the vehicle's next request was lost
     assert resent.get_type() == "MISSION_ITEM_INT" and resent.seq == 0
-    up.handle(_request(1), 10.1)
-    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 10.2)
+    up.handle(_request(1), 2.5)
+    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 2.6)
     assert up.outcome.ok
 
 
@@ -89,11 +90,13 @@ def test_upload_error_ack_names_the_item_and_reason():
 def test_upload_gives_up_after_retries_and_cancels_on_the_vehicle():
     up = MissionUpload(VEHICLE, 1, _items(2))
     up.start(0.0)
-    now, out = 0.0, []
-    for _ in range(MAX_RETRIES + 1):
-        now += ACK_TIMEOUT + 0.01
+    now, out, sent = 0.0, [], 0
+    while not up.done:
+        now += 0.05
         out = up.tick(now)
+        sent += bool(out)
     assert up.outcome.result is TransferResult.TIMEOUT
+    assert GIVE_UP < now < GIVE_UP + 0.1 and sent >= GIVE_UP / COUNT_RESEND - 1
     assert out[0].get_type() == "MISSION_ACK" and out[0].type == MAV.MAV_MISSION_OPERATION_CANCELLED
 
 

@@ -2,7 +2,8 @@
 a competing GCS and silence; no sockets."""
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from sitl.mavlink.mission_server import (ACCEPTED, CANCELLED, DENIED, UNSUPPORTED, MissionServer)
+from sitl.mavlink.mission_server import (ACCEPTED, CANCELLED, DENIED, ERROR, INVALID_SEQUENCE, UNSUPPORTED,
+                                         MissionServer)
 from sitl.mission_item import MissionItem
 from sitl.testing import FakeGCS, mission_items
 
@@ -61,21 +62,39 @@ def test_lost_item_is_rerequested_after_1s():
     assert out[0].type == ACCEPTED
 
 
-def test_duplicate_and_out_of_sequence_items_rerequest_expected():
+def test_duplicate_and_out_of_sequence_items_answer_invalid_sequence_and_go_on():
+    """As ArduPilot's MissionItemProtocol::handle_mission_item: a wrong seq gets
+    MISSION_ACK INVALID_SEQUENCE, the transfer stays open and the 1 s timer asks
+    again; after the end, an item (the GCS lost our ACK) gets ERROR."""
     srv, g = _server(), FakeGCS()
     items = _items(3)
     srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 4, 0)), 0.0)
     srv.handle(g.wire(items[0]), 0.0)
     srv.handle(g.wire(items[1]), 0.0)
     out = srv.handle(g.wire(items[1]), 0.0)     # duplicate
-    assert out[0].get_type() == "MISSION_REQUEST_INT" and out[0].seq == 2
-    out = srv.handle(g.wire(items[3]), 0.0)     # out of sequence: dropped
-    assert out[0].seq == 2
-    srv.handle(g.wire(items[2]), 0.0)
-    out = srv.handle(g.wire(items[3]), 0.0)
+    assert _types(out) == ["MISSION_ACK"] and out[0].type == INVALID_SEQUENCE
+    out = srv.handle(g.wire(items[3]), 0.0)     # out of sequence: not taken
+    assert out[0].type == INVALID_SEQUENCE and srv.upload is not None
+    out = srv.tick(1.1)                         # the re-request names the expected item
+    assert _types(out) == ["MISSION_REQUEST_INT"] and out[0].seq == 2
+    srv.handle(g.wire(items[2]), 1.2)
+    out = srv.handle(g.wire(items[3]), 1.2)
     assert out[0].type == ACCEPTED and srv.count == 4
-    out = srv.handle(g.wire(items[3]), 0.1)     # duplicate of the last item: ACK again
-    assert out[0].get_type() == "MISSION_ACK" and out[0].type == ACCEPTED
+    assert [it.x for it in srv.items[1:]] == [it.x for it in items[1:]]
+    out = srv.handle(g.wire(items[3]), 1.3)     # the GCS lost our ACK: not receiving any more
+    assert out[0].get_type() == "MISSION_ACK" and out[0].type == ERROR
+    assert srv.count == 4
+
+
+def test_download_and_clear_refused_while_receiving():
+    srv, g = _server(), FakeGCS()
+    srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 3, 0)), 0.0)
+    out = srv.handle(g.wire(mav.MAVLink_mission_request_list_message(1, 1, 0)), 0.1)
+    assert out[0].get_type() == "MISSION_ACK" and out[0].type == DENIED
+    out = srv.handle(g.wire(mav.MAVLink_mission_request_int_message(1, 1, 0, 0)), 0.1)
+    assert out[0].type == DENIED
+    out = srv.handle(g.wire(mav.MAVLink_mission_clear_all_message(1, 1, 0)), 0.1)
+    assert out[0].type == ERROR and srv.upload is not None
 
 
 def test_second_gcs_denied_mid_transfer():

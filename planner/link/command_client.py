@@ -13,7 +13,11 @@ from .wire import MAV, enum_name
 
 ACK_TIMEOUT = 1.0        # mission seconds before a resend
 IN_PROGRESS_TIMEOUT = 5.0
-MAX_RETRIES = 3
+# MAVSDK gives up after 3 resends. On a link that loses 30 % each way a round
+# trip fails half the time, so 4 attempts still fail 1 command in 15; 6 (the
+# mission protocol's 5 retries, mavlink.md) fail 1 in 60, and a command the
+# planner gives up on costs a whole re-plan.
+MAX_RETRIES = 5
 
 
 class CommandResult(enum.Enum):
@@ -87,7 +91,8 @@ class CommandTransaction:
 
     def handle(self, msg, now: float) -> list:
         if (self.done or msg.get_type() != "COMMAND_ACK" or msg.command != self.command
-                or msg.get_srcSystem() != self.target_system):
+                or msg.get_srcSystem() != self.target_system
+                or (self.target_component and msg.get_srcComponent() != self.target_component)):
             return []
         result = CommandResult.of(msg.result)
         if result is CommandResult.IN_PROGRESS:

@@ -58,6 +58,7 @@ class Hub:
         self.tlog = tlog
         self._sink = _Capture()
         self.encoder = MAV.MAVLink(self._sink, srcSystem=sysid, srcComponent=compid)
+        self.sysid, self.compid = sysid, compid
         self.transports: list[Transport] = []
         self.routes: dict[int, Route] = {}
         self._parsers: dict[tuple[int, Address], MAV.MAVLink] = {}
@@ -67,6 +68,7 @@ class Hub:
         self.sent = 0
         self.received = 0
         self.bad_packets = 0
+        self.not_for_us = 0   # addressed to another system or component: ignored
 
     # -- links -------------------------------------------------------------
     async def connect(self, url: str) -> Transport:
@@ -127,12 +129,26 @@ class Hub:
                     self.routes[src] = Route(transport, address, now)
                 else:
                     route.last_heard = now
+            if not self._for_us(msg):
+                # Another GCS's conversation with a vehicle (MAVLink routing
+                # forwards it to every link): never ours to answer or act on.
+                self.not_for_us += 1
+                continue
             for txn, _ in list(self._active):
                 if txn.target_system == src and not txn.done:
                     self._send_all(src, txn.handle(msg, now))
             for callback in self._subscribers:
                 callback(msg)
         self._reap()
+
+    def _for_us(self, msg) -> bool:
+        """Broadcast (target 0) or addressed to this GCS; messages without a
+        target (telemetry) are for everyone. MAVSDK drops a COMMAND_ACK whose
+        non-zero target ids are not its own; the same holds for every reply."""
+        target = getattr(msg, "target_system", 0)
+        if target not in (0, self.sysid):
+            return False
+        return getattr(msg, "target_component", 0) in (0, self.compid)
 
     # -- send --------------------------------------------------------------
     def pack(self, msg) -> bytes:

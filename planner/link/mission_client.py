@@ -7,13 +7,22 @@ timeouts are in mission seconds, so they scale with the clock's speedup.
 from __future__ import annotations
 
 import enum
+import math
+import struct
 from dataclasses import dataclass, field
 
 from .wire import MAV, MissionItem, enum_name
 
-ITEM_TIMEOUT = 0.25   # per item, as the spec and QGroundControl
-ACK_TIMEOUT = 1.5     # waiting for the first request or the final ACK
+ITEM_TIMEOUT = 0.25   # per item, as the spec and QGroundControl: then send it again
+ACK_TIMEOUT = 1.5     # per answer (the spec's ACK timeout)
 MAX_RETRIES = 5
+# Give up when the transfer has made no progress (no new item requested or
+# received) for the spec's whole retry budget, 5 x 1.5 s, rather than after 5
+# resends of one item: at 30 % loss each way a round trip fails half the
+# time and 6 tries in a row fail for 1 item in 60, so a long mission would
+# rarely get through. 7.5 s stays within ArduPilot's 8 s upload timeout.
+GIVE_UP = MAX_RETRIES * ACK_TIMEOUT
+COUNT_RESEND = 2 * ITEM_TIMEOUT   # MISSION_COUNT / REQUEST_LIST until the first answer
 
 
 class TransferResult(enum.Enum):
@@ -42,6 +51,7 @@ class _Transaction:
     outcome: TransferOutcome | None = None
     retries: int = 0
     deadline: float = 0.0
+    progress_at: float = 0.0   # mission time of the last step forward
     sent_count: int = field(default=0, init=False)   # datagrams sent, for metrics
 
     @property
@@ -49,7 +59,9 @@ class _Transaction:
         return self.outcome is not None
 
     def _ours(self, msg) -> bool:
+        """From the vehicle's autopilot (not another of its components), this type."""
         return (msg.get_srcSystem() == self.target_system
+                and (self.target_component == 0 or msg.get_srcComponent() == self.target_component)
                 and getattr(msg, "mission_type", 0) == self.mission_type)
 
     def _finish(self, outcome: TransferOutcome) -> None:
@@ -61,22 +73,49 @@ class _Transaction:
 
 
 class MissionUpload(_Transaction):
-    """MISSION_COUNT -> (MISSION_REQUEST[_INT] -> MISSION_ITEM_INT)* -> MISSION_ACK."""
+    """MISSION_COUNT -> (MISSION_REQUEST[_INT] -> MISSION_ITEM_INT)* -> MISSION_ACK.
+
+    What the two autopilot families do on a bad link decides the details:
+    - ArduPilot answers a duplicated or overtaken item with MISSION_ACK
+      INVALID_SEQUENCE and carries on (MissionItemProtocol::handle_mission_item):
+      that ACK is not an end, the vehicle's 1 s re-request follows.
+    - When the final ACK is lost we send the last item again. PX4 answers with
+      ACCEPTED again; ArduPilot, no longer receiving, answers ERROR, and no
+      answer at all is possible too. After the last item, any end but
+      ACCEPTED is therefore ambiguous: the upload reads the mission back
+      (`verify`) and succeeds only if the vehicle holds exactly what was
+      sent, else it fails naming the first item that differs.
+    """
 
     def __init__(self, target_system: int, target_component: int,
                  items: list[MissionItem] | tuple[MissionItem, ...],
-                 mission_type: int = MAV.MAV_MISSION_TYPE_MISSION) -> None:
+                 mission_type: int = MAV.MAV_MISSION_TYPE_MISSION, *,
+                 home_at_seq0: bool = True) -> None:
         super().__init__(target_system, target_component, mission_type)
         self.items = tuple(items)
+        self.home_at_seq0 = home_at_seq0   # ArduPilot replaces item 0 by its home
         self.requested: set[int] = set()
         self._last_sent: int | None = None
+        self._verify: MissionDownload | None = None
+        self._why_verify = ""
+        self._verify_tries = 0
+        self._resent_last = False
 
     def _count(self):
         return MAV.MAVLink_mission_count_message(
             self.target_system, self.target_component, len(self.items), self.mission_type)
 
+    def _item(self, seq: int):
+        return self.items[seq].to_message(self.target_system, self.target_component, seq,
+                                          self.mission_type)
+
+    @property
+    def _all_sent(self) -> bool:
+        return len(self.requested) == len(self.items)
+
     def start(self, now: float) -> list:
-        self.deadline = now + ACK_TIMEOUT
+        self.deadline = now + COUNT_RESEND
+        self.progress_at = now
         return [self._count()]
 
     def handle(self, msg, now: float) -> list:
@@ -89,46 +128,126 @@ class MissionUpload(_Transaction):
                 self._finish(TransferOutcome(
                     TransferResult.REJECTED, f"vehicle requested item {seq} of {len(self.items)}", seq))
                 return [self._ack(MAV.MAV_MISSION_INVALID_SEQUENCE)]
+            self._verify = None            # still receiving: the upload goes on
+            if seq not in self.requested or seq != self._last_sent:
+                self.progress_at = now
             self.requested.add(seq)
             self._last_sent = seq
-            self.retries = 0
-            last = seq == len(self.items) - 1
-            self.deadline = now + (ACK_TIMEOUT if last else ITEM_TIMEOUT * 4)
-            return [self.items[seq].to_message(self.target_system, self.target_component, seq,
-                                               self.mission_type)]
+            self.deadline = now + self._resend_period(seq)
+            return [self._item(seq)]
         if kind == "MISSION_ACK":
-            if msg.type == MAV.MAV_MISSION_ACCEPTED:
-                if len(self.requested) == len(self.items):
-                    self._finish(TransferOutcome(TransferResult.SUCCESS, "accepted", None, self.items))
-                # An early ACCEPTED (before every item) is a stale ACK of an
-                # older transfer: ignore it, the vehicle will keep requesting.
-                return []
-            failed_at = self._last_sent
-            self._finish(TransferOutcome(
-                TransferResult.REJECTED,
-                f"vehicle answered {enum_name('MAV_MISSION_RESULT', msg.type)}"
-                + (f" after item {failed_at}" if failed_at is not None else ""),
-                failed_at))
+            return self._on_ack(msg, now)
+        if self._verify is not None:
+            return self._verify_step(self._verify.handle(msg, now), now)
         return []
 
+    def _on_ack(self, msg, now: float) -> list:
+        if msg.type == MAV.MAV_MISSION_ACCEPTED:
+            if self._all_sent:
+                again = self._verify is not None or self._resent_last
+                detail = "accepted (after resending the last item)" if again else "accepted"
+                self._finish(TransferOutcome(TransferResult.SUCCESS, detail, None, self.items))
+            # An early ACCEPTED (before every item) is a stale ACK of an
+            # older transfer: ignore it, the vehicle will keep requesting.
+            return []
+        if msg.type == MAV.MAV_MISSION_INVALID_SEQUENCE and not self._all_sent:
+            return []      # ArduPilot: a duplicate reached it; it asks again itself
+        reason = f"vehicle answered {enum_name('MAV_MISSION_RESULT', msg.type)}"
+        if self._all_sent:
+            if self._verify is None:
+                return self._start_verify(reason + " after the last item", now)
+            return []
+        failed_at = self._last_sent
+        self._finish(TransferOutcome(
+            TransferResult.REJECTED,
+            reason + (f" after item {failed_at}" if failed_at is not None else ""), failed_at))
+        return []
+
+    # -- read-back after an ambiguous end -----------------------------------
+    def _start_verify(self, why: str, now: float) -> list:
+        self._why_verify = why
+        self._verify_tries += 1
+        self._verify = MissionDownload(self.target_system, self.target_component, self.mission_type)
+        return self._verify.start(now)
+
+    def _verify_step(self, out: list, now: float) -> list:
+        down = self._verify
+        if down is None or not down.done:
+            return out
+        outcome = down.outcome
+        assert outcome is not None
+        if not outcome.ok:
+            if self._verify_tries < 3:
+                return out + self._start_verify(self._why_verify, now)
+            self._finish(TransferOutcome(
+                TransferResult.TIMEOUT,
+                f"{self._why_verify}, and the mission could not be read back ({outcome.detail})",
+                len(self.items) - 1))
+            return out
+        diff = mission_difference(self.items, outcome.items, 1 if self.home_at_seq0 else 0)
+        if diff is None:
+            self._finish(TransferOutcome(
+                TransferResult.SUCCESS, f"read back and identical ({self._why_verify})", None, self.items))
+        else:
+            seq, what = diff
+            self._finish(TransferOutcome(
+                TransferResult.REJECTED,
+                f"{self._why_verify}; read back, the vehicle's mission differs at item {seq}: {what}", seq))
+        return out
+
+    def _resend_period(self, seq: int) -> float:
+        # the last item waits a little longer: its answer is the final ACK
+        return ITEM_TIMEOUT * (2 if seq == len(self.items) - 1 else 1)
+
     def tick(self, now: float) -> list:
-        if self.done or now < self.deadline:
+        if self.done:
+            return []
+        if self._verify is not None:
+            return self._verify_step(self._verify.tick(now), now)
+        if now < self.deadline:
             return []
         self.retries += 1
-        if self.retries > MAX_RETRIES:
+        if now - self.progress_at > GIVE_UP:
+            if self._all_sent:
+                return self._start_verify(
+                    f"no final ACK after resending the last item for {GIVE_UP:.1f} s", now)
             where = (f"waiting for the request after item {self._last_sent}"
                      if self._last_sent is not None else "waiting for the first item request")
             self._finish(TransferOutcome(
-                TransferResult.TIMEOUT, f"no answer {where} after {MAX_RETRIES} retries",
-                self._last_sent))
+                TransferResult.TIMEOUT, f"no answer {where} for {GIVE_UP:.1f} s "
+                f"({self.retries - 1} resends)", self._last_sent))
             return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
         if self._last_sent is None:
-            self.deadline = now + ACK_TIMEOUT
+            self.deadline = now + COUNT_RESEND
             return [self._count()]
         # The vehicle's next request (or our item) was lost: send the item again.
-        self.deadline = now + ITEM_TIMEOUT * 4
-        return [self.items[self._last_sent].to_message(
-            self.target_system, self.target_component, self._last_sent, self.mission_type)]
+        self._resent_last = self._all_sent
+        self.deadline = now + self._resend_period(self._last_sent)
+        return [self._item(self._last_sent)]
+
+
+def _f32(value: float) -> float:
+    return struct.unpack("<f", struct.pack("<f", value))[0]
+
+
+def mission_difference(sent: tuple[MissionItem, ...], got: tuple[MissionItem, ...],
+                       first: int = 0) -> tuple[int, str] | None:
+    """The first item (from `first`) where `got` is not what was `sent`, and
+    how, or None when they agree. Fields are compared as the wire carries
+    them (float32 params and z, integer x/y); before `first` only the count
+    counts (ArduPilot answers its own home at seq 0)."""
+    if len(got) != len(sent):
+        return (min(len(got), len(sent)), f"{len(got)} items instead of {len(sent)}")
+    for seq in range(first, len(sent)):
+        a, b = sent[seq], got[seq]
+        for name in ("command", "frame", "autocontinue", "x", "y"):
+            if getattr(a, name) != getattr(b, name):
+                return seq, f"{name} {getattr(b, name)} instead of {getattr(a, name)}"
+        for name in ("param1", "param2", "param3", "param4", "z"):
+            va, vb = _f32(getattr(a, name)), _f32(getattr(b, name))
+            if not (va == vb or (math.isnan(va) and math.isnan(vb))):
+                return seq, f"{name} {vb:g} instead of {va:g}"
+    return None
 
 
 class MissionDownload(_Transaction):
@@ -149,7 +268,8 @@ class MissionDownload(_Transaction):
             self.target_system, self.target_component, seq, self.mission_type)
 
     def start(self, now: float) -> list:
-        self.deadline = now + ACK_TIMEOUT
+        self.deadline = now + COUNT_RESEND
+        self.progress_at = now
         return [self._request_list()]
 
     def handle(self, msg, now: float) -> list:
@@ -158,11 +278,11 @@ class MissionDownload(_Transaction):
         kind = msg.get_type()
         if kind == "MISSION_COUNT" and self.count is None:
             self.count = msg.count
-            self.retries = 0
+            self.progress_at = now
             if self.count == 0:
                 self._finish(TransferOutcome(TransferResult.SUCCESS, "empty", None, ()))
                 return [self._ack(MAV.MAV_MISSION_ACCEPTED)]
-            self.deadline = now + ITEM_TIMEOUT * 4
+            self.deadline = now + ITEM_TIMEOUT
             return [self._request(0)]
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.count is not None:
             if msg.seq != len(self.received):
@@ -173,14 +293,17 @@ class MissionDownload(_Transaction):
                                    item.param3, item.param4, round(msg.x * 1e7),
                                    round(msg.y * 1e7), msg.z, item.autocontinue)
             self.received.append(item)
-            self.retries = 0
+            self.progress_at = now
             if len(self.received) == self.count:
                 self._finish(TransferOutcome(TransferResult.SUCCESS, "downloaded", None,
                                              tuple(self.received)))
                 return [self._ack(MAV.MAV_MISSION_ACCEPTED)]
-            self.deadline = now + ITEM_TIMEOUT * 4
+            self.deadline = now + ITEM_TIMEOUT
             return [self._request(len(self.received))]
-        if kind == "MISSION_ACK" and msg.type != MAV.MAV_MISSION_ACCEPTED:
+        if kind == "MISSION_ACK" and msg.type not in (
+                MAV.MAV_MISSION_ACCEPTED, MAV.MAV_MISSION_ERROR, MAV.MAV_MISSION_INVALID_SEQUENCE):
+            # ERROR / INVALID_SEQUENCE are what ArduPilot answers to late
+            # duplicates of an earlier upload's items: not about this download.
             self._finish(TransferOutcome(
                 TransferResult.REJECTED,
                 f"vehicle answered {enum_name('MAV_MISSION_RESULT', msg.type)}",
@@ -191,15 +314,15 @@ class MissionDownload(_Transaction):
         if self.done or now < self.deadline:
             return []
         self.retries += 1
-        if self.retries > MAX_RETRIES:
+        if now - self.progress_at > GIVE_UP:
             self._finish(TransferOutcome(
                 TransferResult.TIMEOUT,
-                f"no answer for item {len(self.received)} after {MAX_RETRIES} retries"
-                if self.count is not None else "no MISSION_COUNT after retries",
+                f"no answer for item {len(self.received)} for {GIVE_UP:.1f} s"
+                if self.count is not None else f"no MISSION_COUNT for {GIVE_UP:.1f} s",
                 len(self.received) if self.count is not None else None))
             return []
         if self.count is None:
-            self.deadline = now + ACK_TIMEOUT
+            self.deadline = now + COUNT_RESEND
             return [self._request_list()]
-        self.deadline = now + ITEM_TIMEOUT * 4
+        self.deadline = now + ITEM_TIMEOUT
         return [self._request(len(self.received))]

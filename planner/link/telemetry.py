@@ -18,6 +18,7 @@ class VehicleState:
     custom_mode: int = -1
     system_status: int = -1
     heard: float = -1.0          # mission time of the last heartbeat
+    seen: float = -1.0           # mission time of the last message of any kind (liveness)
     # position, local metres about the mission's HOME; alt relative to home
     x: float = float("nan")
     y: float = float("nan")
@@ -58,6 +59,13 @@ class VehicleState:
         return self.charge_state >= MAV.MAV_BATTERY_CHARGE_STATE_CRITICAL
 
 
+def link_lost(now: float, v: VehicleState, timeout: float) -> bool:
+    """Nothing at all heard from the vehicle for longer than `timeout`
+    (mission seconds; the mission file's heartbeat_timeout, 5 s like
+    ArduPilot's GCS failsafe)."""
+    return now - v.seen > timeout
+
+
 # A listener gets (state, message) after the state has taken the message in.
 Listener = Callable[[VehicleState, object], None]
 
@@ -82,9 +90,16 @@ class FleetTelemetry:
         kind = msg.get_type()
         s = self.get(sysid)
         now = self.now()
+        if kind == "HEARTBEAT" and msg.type == MAV.MAV_TYPE_GCS:
+            return
+        if kind != "RADIO_STATUS":
+            # As QGroundControl's VehicleLinkManager: any message from the
+            # vehicle proves the link alive (a radio's RADIO_STATUS does not).
+            # On a link losing 30 %, five heartbeats in a row go missing once
+            # an hour per aircraft; the 7 or so messages a second the vehicle
+            # sends never do.
+            s.seen = now
         if kind == "HEARTBEAT":
-            if msg.type == MAV.MAV_TYPE_GCS:
-                return
             s.autopilot, s.vehicle_type = msg.autopilot, msg.type
             s.base_mode, s.custom_mode = msg.base_mode, msg.custom_mode
             s.system_status, s.heard = msg.system_status, now

@@ -19,7 +19,7 @@ from ..geo import GeoOrigin
 from ..link.command_client import CommandOutcome, CommandTransaction
 from ..link.hub import Hub
 from ..link.mission_client import MissionUpload, TransferOutcome
-from ..link.telemetry import FleetTelemetry, VehicleState
+from ..link.telemetry import FleetTelemetry, VehicleState, link_lost
 from ..link.wire import AUTOPILOT_COMPID, MAV
 from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, TaskStatus
 from ..profiles import Here, UnsupportedAutopilot, profile_for
@@ -331,8 +331,8 @@ class MissionController:
 
     def _sickness(self, now: float, ac: Aircraft, v: VehicleState) -> str:
         """Why the aircraft cannot fly a task now, or "" when it can."""
-        if now - v.heard > self.mission.heartbeat_timeout:
-            return f"no heartbeat for {now - v.heard:.1f} s"
+        if link_lost(now, v, self.mission.heartbeat_timeout):
+            return f"no heartbeat (nor any message) for {now - v.seen:.1f} s"
         if v.battery_failing:
             return f"battery {MAV.enums['MAV_BATTERY_CHARGE_STATE'][v.charge_state].name.split('_')[-1]}"
         if v.system_status in (MAV.MAV_STATE_CRITICAL, MAV.MAV_STATE_EMERGENCY):

@@ -3,6 +3,14 @@
 `handle(msg, now)` and `tick(now)` return the messages to send; nothing here does
 I/O or reads a clock. seq 0 is home. Uploads are staged and only swapped in on
 success, so a failed or cancelled transfer leaves the previous mission intact.
+
+As ArduPilot's MissionItemProtocol / GCS_MAVLINK::handle_mission_item: an item
+whose seq is not the one requested (a duplicate, or one overtaken on the way)
+is answered MISSION_ACK INVALID_SEQUENCE and the transfer goes on (the 1 s
+re-request timer asks again); an item while no upload is in progress is
+answered MISSION_ACK ERROR, so a GCS that lost the final ACK and sends the last
+item again gets ERROR, not a second ACCEPTED (PX4 re-ACKs it; see
+px4_mission.py). Downloads and clears are refused while an upload runs.
 """
 from __future__ import annotations
 
@@ -99,7 +107,6 @@ class MissionServer:
         self._items: list[MissionItem] = [home()]
         self.upload: _Upload | None = None
         self.version = 0          # bumped on every commit/clear
-        self._last_done: tuple[tuple[int, int], int] | None = None
         self._other: dict[int, list[MissionItem]] = {FENCE: [], RALLY: []}   # stored apart, seq 0 = first
         self.other_version = {FENCE: 0, RALLY: 0}
 
@@ -148,8 +155,13 @@ class MissionServer:
             self.other_version[mtype] += 1
 
     def _busy(self, mtype: int, peer) -> bool:
+        """Another GCS is uploading this type (MISSION_COUNT / partial write: DENIED)."""
         up = self.upload
         return up is not None and up.mtype == mtype and up.peer != peer
+
+    def _receiving(self, mtype: int) -> bool:
+        """An upload of this type is in progress, from anyone (downloads: DENIED)."""
+        return self.upload is not None and self.upload.mtype == mtype
 
     def handle(self, m, now: float) -> list:
         t = m.get_type()
@@ -169,10 +181,12 @@ class MissionServer:
         if t == "MISSION_WRITE_PARTIAL_LIST":
             return self._on_partial(m, peer, mtype, now)
         if t == "MISSION_REQUEST_LIST":
-            if self._busy(mtype, peer):
+            if self._receiving(mtype):
                 return [self._ack(peer, DENIED, mtype)]     # ArduPilot: no download during an upload
             return [mav.MAVLink_mission_count_message(peer[0], peer[1], len(self.stored(mtype)), mtype)]
         if t in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            if self._receiving(mtype):
+                return [self._ack(peer, DENIED, mtype)]
             items = self.stored(mtype)
             if not 0 <= m.seq < len(items):
                 return [self._ack(peer, INVALID_SEQUENCE, mtype)]
@@ -182,11 +196,9 @@ class MissionServer:
             return [mav.MAVLink_mission_item_int_message(
                 peer[0], peer[1], it.seq, frame, it.command, 0, it.autocontinue,
                 it.param1, it.param2, it.param3, it.param4, it.x, it.y, z, mtype)]
-        # MISSION_CLEAR_ALL
-        if self._busy(mtype, peer):
-            return [self._ack(peer, DENIED, mtype)]
-        if self.upload is not None and self.upload.mtype == mtype:
-            self.upload = None
+        # MISSION_CLEAR_ALL (handle_mission_clear_all: ERROR while receiving)
+        if self._receiving(mtype):
+            return [self._ack(peer, ERROR, mtype)]
         self._commit(mtype, [self._home()] if mtype == MISSION else [])
         return [self._ack(peer, ACCEPTED, mtype)]
 
@@ -200,7 +212,6 @@ class MissionServer:
         s, e = m.start_index, m.end_index
         if s < 0 or e < 0 or s > n or e > n or e < s:
             return [self._ack(peer, ERROR, mtype)]
-        self._last_done = None
         self.upload = _Upload(peer, e + 1, list(self.stored(mtype)) + [None] * max(e + 1 - n, 0), s, now, now,
                               mtype, e)
         return [self._req(self.upload)]
@@ -208,7 +219,6 @@ class MissionServer:
     def _on_count(self, m, peer, mtype, now) -> list:
         if self.upload is not None and self.upload.peer != peer:
             return [self._ack(peer, DENIED, mtype)]
-        self._last_done = None
         if m.count == 0:
             self.upload = None
             self._commit(mtype, [self._home()] if mtype == MISSION else [])
@@ -219,17 +229,15 @@ class MissionServer:
 
     def _on_item(self, m, peer, mtype, now) -> list:
         up = self.upload
-        if up is None or up.peer != peer:
-            if self._last_done is not None and self._last_done[0] == peer and m.seq == self._last_done[1] - 1:
-                return [self._ack(peer, ACCEPTED, mtype)]        # duplicate of the last item: re-ACK
-            return []
-        if mtype != up.mtype:
-            return []
-        up.last_rx = now
+        if up is None or mtype != up.mtype:
+            return [self._ack(peer, ERROR, mtype)]               # not receiving (this type)
         if m.seq != up.expected:
-            # duplicate (seq < expected) or out of sequence (seq > expected): ask again
-            up.last_req = now
-            return [self._req(up)]
+            # a duplicate or an overtaken item: say so; the transfer goes on and
+            # the re-request timer (not reset here) asks for the expected one
+            return [self._ack(peer, INVALID_SEQUENCE, mtype)]
+        if up.peer != peer:
+            return [self._ack(peer, DENIED, mtype)]              # not the GCS that started it
+        up.last_rx = now
         it = _item_from_msg(m)
         res = check_item(mtype, it)
         if res != ACCEPTED:
@@ -249,7 +257,6 @@ class MissionServer:
         if mtype == FENCE and not check_fence(up.items):          # type: ignore[arg-type]
             return [self._ack(peer, ERROR, mtype)]
         self._commit(mtype, up.items)                             # type: ignore[arg-type]
-        self._last_done = (peer, up.count)
         return [self._ack(peer, ACCEPTED, mtype)]
 
     def tick(self, now: float) -> list:

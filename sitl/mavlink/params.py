@@ -10,7 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 REAL32, INT32, INT8 = 9, 6, 2
 
 _COMMON = [
-    ("SYSID_THISMAV", 1, INT32), ("SYSID_MYGCS", 255, INT32),
+    ("SYSID_THISMAV", 1, INT32), ("SYSID_MYGCS", 255, INT32), ("SYSID_ENFORCE", 0, INT8),
     ("BATT_CAPACITY", 5000, INT32), ("BATT_LOW_VOLT", 14.4, REAL32), ("BATT_CRT_VOLT", 14.0, REAL32),
     ("BATT_LOW_MAH", 0, REAL32), ("BATT_CRT_MAH", 0, REAL32), ("BATT_LOW_TIMER", 10, INT32),
 ]

@@ -158,13 +158,12 @@ class Px4MissionServer:
         if up is None or up.peer != peer:
             if self._last_done is not None and self._last_done[0] == peer and m.seq == self._last_done[1] - 1:
                 return [self._ack(peer, ACCEPTED)]       # our ACK was lost: the GCS resent the last item
-            return []
+            if up is None:
+                return [self._ack(peer, ERROR)]          # "IGN MISSION_ITEM: No transfer"
+            return []                                    # partner id mismatch: rejected, no ACK
         up.last_rx = now
         if m.seq != up.expected:
-            if m.seq < up.expected:
-                return []                               # a duplicate: the retry timer asks again if needed
-            up.last_req = now
-            return [self._req(up)]
+            return []          # "Item sequence not expected, ignore item": the 250 ms timer asks again
         up.items[m.seq] = _item(m)
         up.expected += 1
         if up.expected < up.count:
