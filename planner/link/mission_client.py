@@ -9,6 +9,7 @@ from __future__ import annotations
 import enum
 import math
 import struct
+import zlib
 from dataclasses import dataclass, field
 
 from .wire import MAV, MissionItem, enum_name
@@ -228,6 +229,18 @@ class MissionUpload(_Transaction):
 
 def _f32(value: float) -> float:
     return struct.unpack("<f", struct.pack("<f", value))[0]
+
+
+def mission_crc(items: tuple[MissionItem, ...] | list[MissionItem], first: int = 0) -> int:
+    """CRC-32 of a mission as the wire carries it (count, then every field of
+    the items from `first`: float32 params and z, integer x/y), so a mission
+    read back can be matched against an upload without keeping the items."""
+    crc = zlib.crc32(struct.pack("<H", len(items)))
+    for it in items[first:]:
+        crc = zlib.crc32(struct.pack("<HBBffffiif", it.command, it.frame, it.autocontinue,
+                                     it.param1, it.param2, it.param3, it.param4,
+                                     it.x, it.y, it.z), crc)
+    return crc
 
 
 def mission_difference(sent: tuple[MissionItem, ...], got: tuple[MissionItem, ...],

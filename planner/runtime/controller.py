@@ -18,7 +18,7 @@ from ..errors import MavcoopError
 from ..geo import GeoOrigin
 from ..link.command_client import CommandOutcome, CommandTransaction
 from ..link.hub import Hub
-from ..link.mission_client import MissionUpload, TransferOutcome
+from ..link.mission_client import MissionUpload, TransferOutcome, mission_crc
 from ..link.telemetry import FleetTelemetry, VehicleState, link_lost
 from ..link.wire import AUTOPILOT_COMPID, MAV
 from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, TaskStatus
@@ -31,6 +31,9 @@ from .state import Aircraft, RunState, Task
 from .timeline import Timeline
 
 CONTROL_PERIOD = 0.2      # mission seconds between control cycles
+LAUNCH_ATTEMPTS = 4       # standby uploads + launch commands before an aircraft is counted out
+LAUNCH_RETRY_WAIT = 3.0   # mission seconds between two launch attempts
+STALE_CURRENT_S = 2.0     # mission s after a start before MISSION_CURRENT counts as progress
 BANK_LIMIT_DEG = 35.0     # planning assumption for the turn radius outside zones
 
 
@@ -51,6 +54,19 @@ class RunOptions:
     max_duration: float = 3600.0      # mission seconds before the run gives up
     tcas: bool = True
     events: list[OperatorEvent] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class UploadRecord:
+    """One mission upload and how it ended (the run report lists them all)."""
+    time: float
+    name: str
+    sysid: int
+    items: int
+    result: str          # TransferResult value: success, rejected, timeout
+    detail: str
+    item: int | None     # the item a failure happened at
+    crc: int             # mission_crc of what was sent (home excluded where the vehicle sets it)
 
 
 @dataclass
@@ -83,6 +99,7 @@ class MissionController:
         self.phases = PhaseClock()
         self.tcas = Tcas(mission.tcas)
         self.advisories: list[AdvisoryRecord] = []
+        self.uploads: list[UploadRecord] = []
         self.tracks: dict[str, list[tuple[float, float, float, float]]] = {
             a.name: [] for a in mission.aircraft}
         self._pending_events = sorted(self.options.events, key=lambda e: e.time)
@@ -94,6 +111,7 @@ class MissionController:
         self._stop = asyncio.Event()
         self._flying: dict[str, tuple[int, bool]] = {}   # name -> (landed state, armed)
         self._planned_version = -1
+        self._started_at: dict[str, float] = {}   # aircraft -> when its task mission started
         self.finished_reason = ""
 
     # -- helpers -------------------------------------------------------------
@@ -114,7 +132,13 @@ class MissionController:
         return outcome
 
     async def upload(self, ac: Aircraft, plan: PlannedMission) -> TransferOutcome:
-        return await self.hub.run(MissionUpload(ac.spec.sysid, AUTOPILOT_COMPID, list(plan.items)))
+        home0 = ac.profile.home_at_seq0 if ac.profile is not None else True
+        outcome: TransferOutcome = await self.hub.run(
+            MissionUpload(ac.spec.sysid, AUTOPILOT_COMPID, list(plan.items), home_at_seq0=home0))
+        self.uploads.append(UploadRecord(self.now(), ac.name, ac.spec.sysid, len(plan.items),
+                                         outcome.result.value, outcome.detail, outcome.item,
+                                         mission_crc(plan.items, 1 if home0 else 0)))
+        return outcome
 
     async def _commands(self, ac: Aircraft, txns: list[CommandTransaction]) -> str | None:
         """Run commands in order; the first failure's description, or None."""
@@ -171,9 +195,20 @@ class MissionController:
             if not first:
                 await self.clock.sleep(self.mission.launch_interval)
             first = False
+            await self._launch_with_retries(ac)
+
+    async def _launch_with_retries(self, ac: Aircraft) -> None:
+        """A bad link can defeat one launch (its upload or a command fails
+        cleanly): try again a few times, then count the aircraft out, so
+        the run does not wait for it forever."""
+        for attempt in range(1, LAUNCH_ATTEMPTS + 1):
             if ac.status is AircraftStatus.DEAD:
-                continue
-            await self._launch(ac)
+                return
+            if await self._launch(ac):
+                return
+            if attempt < LAUNCH_ATTEMPTS:
+                await self.clock.sleep(LAUNCH_RETRY_WAIT)
+        self._declare_dead(self.now(), ac, f"launch failed {LAUNCH_ATTEMPTS} times")
 
     async def _launch(self, ac: Aircraft) -> bool:
         """Upload the standby mission and start it; True when accepted."""
@@ -228,10 +263,16 @@ class MissionController:
     # -- the control cycle -----------------------------------------------------------
     async def _control_loop(self) -> None:
         t_end = self.now() + self.options.max_duration
+        last = self.now()
         while not self._stop.is_set():
             now = self.now()
             self._fire_events(now)
-            self._watch_health(now)
+            if now - last < self.mission.heartbeat_timeout / 2:
+                self._watch_health(now)
+            # else this process was not scheduled for a while (a loaded
+            # machine at high speedup): let the datagrams queued meanwhile
+            # be read before anyone is judged silent.
+            last = now
             self._watch_endurance(now)
             self._watch_standby(now)
             if self._death_pending:
@@ -319,7 +360,10 @@ class MissionController:
                 # DEAD -> ALIVE when it reappears healthy (Algorithm 2, the
                 # paper's "activate this aircraft again"): a link that came
                 # back, or a failure the operator cleared.
-                if not reason and not ac.reviving and (ac.revive_requested or ac.death_reason.startswith("no heartbeat")):
+                # Once relaunched it stays DEAD until it circles its standby
+                # point (standby_pending): one relaunch, not one per cycle.
+                if not reason and not ac.reviving and not ac.standby_pending and (
+                        ac.revive_requested or ac.death_reason.startswith("no heartbeat")):
                     ac.reviving = True
                     self.timeline.add(now, "revive", ac.name, f"healthy again: back to {ac.spec.standby}")
                     self._spawn(self._relaunch(ac))
@@ -420,6 +464,8 @@ class MissionController:
         elif kind == "MISSION_ITEM_REACHED" and ac.task is not None and ac.plan is not None:
             with self.phases.phase("executing") as sample, PhaseClock.computing(sample):
                 self._lane_progress(ac, msg.seq)
+        elif kind == "MISSION_CURRENT" and ac.task is not None and ac.plan is not None:
+            self._progress_from_current(ac, msg)
         elif kind == "STATUSTEXT":
             # Warnings and worse go in the timeline; chatter stays in the tlog.
             if msg.severity <= MAV.MAV_SEVERITY_WARNING:
@@ -433,6 +479,26 @@ class MissionController:
                                   f"{landed.lower().replace('_', ' ')}, "
                                   f"{'armed' if v.armed else 'disarmed'}")
             self._flying[ac.name] = flying
+
+    def _progress_from_current(self, ac: Aircraft, msg) -> None:
+        """MISSION_ITEM_REACHED is sent once (ArduPilot): on a lossy link the
+        one for a lane's end can be lost, and the task would never end.
+        MISSION_CURRENT comes again every second: an item before the current
+        one has been flown. Trusted only once this plan has been started and
+        when its `total` matches the plan, so that a late MISSION_CURRENT of
+        the previous mission cannot mark lanes of this one."""
+        assert ac.plan is not None
+        started = self._started_at.get(ac.name)
+        if started is None or self.now() - started < STALE_CURRENT_S:
+            return
+        total = getattr(msg, "total", 0)
+        expected = len(ac.plan) - (1 if ac.profile is not None and ac.profile.home_at_seq0 else 0)
+        if total not in (0, 0xFFFF) and total != expected:
+            return
+        passed = [seq for seq in ac.plan.lane_end_seq if seq < msg.seq]
+        if passed:
+            with self.phases.phase("executing") as sample, PhaseClock.computing(sample):
+                self._lane_progress(ac, max(passed))
 
     def _lane_progress(self, ac: Aircraft, seq: int) -> None:
         assert ac.plan is not None and ac.task is not None
@@ -633,6 +699,7 @@ class MissionController:
 
     async def _start_task(self, ac: Aircraft, task: Task, plan: PlannedMission) -> None:
         assert ac.profile is not None
+        self._started_at.pop(ac.name, None)    # the vehicle's MISSION_CURRENT is the old plan's now
         result = await self.upload(ac, plan)
         failure = None if result.ok else f"mission upload: {result.detail}"
         if failure is None:
@@ -641,6 +708,10 @@ class MissionController:
             self._commanded_alt.pop(ac.spec.sysid, None)
             failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
         now = self.now()
+        if failure is None:
+            self._started_at[ac.name] = now
+        else:
+            self._started_at.pop(ac.name, None)
         if failure is not None:
             self.timeline.add(now, "error", ac.name, f"could not start {task.name}: {failure}")
             if task.status is TaskStatus.ALLOCATED and task.aircraft == ac.name:
@@ -680,9 +751,12 @@ class MissionController:
             self.timeline.add(self.now(), "end", "planner", "all tasks DONE")
             return True
         alive = [a.spec for a in self.state.aircraft.values() if a.status is not AircraftStatus.DEAD]
-        stuck = [t for t in tasks if t.status is not TaskStatus.DONE
-                 and not any(self.mission.can_do(spec, t.spec) for spec in alive)]
-        if stuck and all(t.status is not TaskStatus.ALLOCATED for t in tasks):
+        remaining = [t for t in tasks if t.status is not TaskStatus.DONE]
+        stuck = [t for t in remaining if not any(self.mission.can_do(spec, t.spec) for spec in alive)]
+        # Only when nothing left can be done: a task some live aircraft can
+        # fly may be between two allocations (a start that failed on a bad link).
+        if stuck and len(stuck) == len(remaining) and all(
+                t.status is not TaskStatus.ALLOCATED for t in tasks):
             names = ", ".join(t.name for t in stuck)
             self.finished_reason = f"no aircraft left able to do {names}"
             self.timeline.add(self.now(), "end", "planner", self.finished_reason)
@@ -699,6 +773,16 @@ class MissionController:
             if self.now() - next_t > period:   # fell behind: do not run a burst
                 next_t = self.now()
             self._tcas_cycle(self.now())
+
+    async def _advise(self, ac: Aircraft, txns: list[CommandTransaction],
+                      commanded: tuple[float, int]) -> None:
+        """Send an advisory's altitude commands; if the link defeats them,
+        forget that they were sent, so the next TCAS cycle sends them again."""
+        failure = await self._commands(ac, txns)
+        if failure is not None:
+            self.timeline.add(self.now(), "error", ac.name, failure)
+            if self._commanded_alt.get(ac.spec.sysid) == commanded:
+                del self._commanded_alt[ac.spec.sysid]
 
     def _tcas_cycle(self, now: float) -> None:
         tracks = []
@@ -728,8 +812,8 @@ class MissionController:
                                                           ra.target_altitude, names[ra.intruder].name,
                                                           (v.x, v.y, v.alt)))
                 self._commanded_alt[sysid] = (ra.target_altitude, v.mission_seq)
-                self._spawn(self._send_all_and_log(ac, ac.profile.change_altitude(
-                    sysid, ra.target_altitude, self._here(v))))
+                self._spawn(self._advise(ac, ac.profile.change_altitude(
+                    sysid, ra.target_altitude, self._here(v)), self._commanded_alt[sysid]))
         for sysid in decision.returning:
             ac = names[sysid]
             self._commanded_alt.pop(sysid, None)

@@ -135,6 +135,9 @@ def write_report(c: MissionController, cfg: SessionConfig) -> dict[str, Path]:
                      for e in c.timeline.events],
         "advisories": [{"time": r.time, "aircraft": r.name, "sense": r.sense, "target": r.target,
                         "intruder": r.intruder} for r in c.advisories],
+        "uploads": [{"time": u.time, "aircraft": u.name, "sysid": u.sysid, "items": u.items,
+                     "result": u.result, "detail": u.detail, "item": u.item, "crc": u.crc}
+                    for u in c.uploads],
         "phases": c.phases.summary(),
     }
     paths["summary"] = out / f"{cfg.mission.name}-run.json"
