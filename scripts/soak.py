@@ -93,12 +93,16 @@ def _polar(rng: random.Random, r0: float, r1: float) -> tuple[float, float]:
     return r * math.cos(a), r * math.sin(a)
 
 
-def generate(seed: int) -> Scenario:
-    """A random but valid scenario; the same seed gives the same one."""
+def generate(seed: int, quick: bool = False) -> Scenario:
+    """A random but valid scenario; the same seed gives the same one. `quick`:
+    a short one for the test suite (two multirotors, at most three tasks;
+    the mixed fleets are the full soak's)."""
     rng = random.Random(seed)
-    n = rng.randint(2, 4)
+    n = 2 if quick else rng.randint(2, 4)
     kinds = [rng.choice(("fixedwing", "multirotor")) for _ in range(n)]
-    if len(set(kinds)) == 1 and rng.random() < 0.5:
+    if quick:
+        kinds = ["multirotor"] * n
+    elif len(set(kinds)) == 1 and rng.random() < 0.5:
         kinds[rng.randrange(n)] = "multirotor" if kinds[0] == "fixedwing" else "fixedwing"
     families = ["px4" if k == "multirotor" and rng.random() < 0.25 else "ardupilot" for k in kinds]
     wps = ['<waypoint name="HOME" x="0" y="0" alt="0"/>',
@@ -118,7 +122,7 @@ def generate(seed: int) -> Scenario:
                          f'standby="SB{i + 1}" cruise_speed="{speed}"/>')
     fleet.sort(key=lambda line: int(line.split('sysid="')[1].split('"')[0]))
     tasks = []
-    for t in range(rng.randint(1, n + 2)):          # often more tasks than aircraft
+    for t in range(rng.randint(1, 3 if quick else n + 2)):   # often more tasks than aircraft
         kind = kinds[rng.randrange(n)]
         name = f"t{t + 1}"
         if kind == "fixedwing":
@@ -551,6 +555,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speedup", type=float, default=10.0,
                     help="as high as the machine holds: runs whose SITL fell below "
                          f"{OVERLOADED:.0%} of it are reported as overloaded")
+    ap.add_argument("--quick", action="store_true", help="short scenarios (the test suite's)")
     ap.add_argument("--keep", type=Path, default=None, help="keep every scenario's files here")
     ap.add_argument("--json", type=Path, default=ROOT / "out" / "soak.json")
     ns = ap.parse_args(argv)
@@ -559,7 +564,7 @@ def main(argv: list[str] | None = None) -> int:
     host = machine()
     t0 = time.monotonic()
     own_rss = [rss_kb(os.getpid())]
-    scenarios = [generate(ns.seed * 100_000 + i) for i in range(ns.scenarios)]
+    scenarios = [generate(ns.seed * 100_000 + i, ns.quick) for i in range(ns.scenarios)]
     tmp = tempfile.TemporaryDirectory(prefix="soak-") if ns.keep is None else None
     base = Path(tmp.name) if tmp is not None else ns.keep
     lock = threading.Lock()

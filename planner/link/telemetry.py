@@ -95,9 +95,9 @@ class FleetTelemetry:
         if kind != "RADIO_STATUS":
             # As QGroundControl's VehicleLinkManager: any message from the
             # vehicle proves the link alive (a radio's RADIO_STATUS does not).
-            # On a link losing 30 %, five heartbeats in a row go missing once
-            # an hour per aircraft; the 7 or so messages a second the vehicle
-            # sends never do.
+            # On a link losing 30 %, five 1 Hz heartbeats in a row go missing
+            # about 6 times an hour per aircraft (0.7 x 0.3^5 per second);
+            # the 7 or so messages a second the vehicle sends never do.
             s.seen = now
         if kind == "HEARTBEAT":
             s.autopilot, s.vehicle_type = msg.autopilot, msg.type

@@ -1,0 +1,105 @@
+"""The soak's invariant checks catch what they are meant to catch (pure, on
+made-up runs), and a short soak of real scenarios passes them all."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+
+from .support import ROOT
+
+_spec = importlib.util.spec_from_file_location("soak", ROOT / "scripts" / "soak.py")
+soak = importlib.util.module_from_spec(_spec)
+sys.modules["soak"] = soak      # dataclasses look their module up there
+_spec.loader.exec_module(soak)
+
+
+def _ev(t, kind, subject, text):
+    return {"time": t, "kind": kind, "subject": subject, "text": text}
+
+
+def test_a_task_held_by_two_aircraft_is_caught():
+    ok = [_ev(1, "allocate", "red", "zone: red takes zone"),
+          _ev(5, "task", "zone", "ALLOCATED -> FAILED: red died"),
+          _ev(5, "task", "zone", "FAILED -> UNALLOCATED: removed"),
+          _ev(6, "takeover", "blue", "zone from lane 2 of 4 (after red): ...")]
+    assert soak.holder_violations(ok) == []
+    bad = ok[:1] + [_ev(3, "allocate", "blue", "zone: first of its plan")]
+    (v,) = soak.holder_violations(bad)
+    assert "zone given to blue while red holds it" in v
+
+
+def test_a_task_left_undone_with_an_able_aircraft_alive_is_caught():
+    mission = soak.load_mission(ROOT / "missions" / "two-planes.xml")
+    summary = {"tasks": {"zone": {"status": "UNALLOCATED"}},
+               "aircraft": {"near": {"status": "DEAD"}, "far": {"status": "ALIVE"}}}
+    (v,) = soak.unfinished_violations(mission, summary)
+    assert "far could do it" in v
+    summary["aircraft"]["far"]["status"] = "DEAD"
+    assert soak.unfinished_violations(mission, summary) == []
+
+
+def test_loss_of_separation_is_caught_only_when_both_are_close_and_up():
+    t = [i * 0.25 for i in range(200)]
+    a = [(ti, 15.0 * ti - 300, 0.0, 60.0) for ti in t]          # eastbound
+    b = [(ti + 0.05, 0.0, 15.0 * ti - 300, 62.0) for ti in t]   # northbound, 2 m above: they cross
+    (v,) = soak.separation_violations({1: a, 2: b})
+    assert v.startswith("sysids 1/2")
+    high = [(ti, x, y, 80.0) for ti, x, y, _ in b]               # 20 m above: separated
+    assert soak.separation_violations({1: a, 2: high}) == []
+    low = [(ti, x, y, 3.0) for ti, x, y, _ in a]                 # both near the ground
+    low_b = [(ti, x, y, 4.0) for ti, x, y, _ in b]
+    assert soak.separation_violations({1: low, 2: low_b}) == []
+
+
+def test_upload_verdicts_count_mixed_and_wrong_missions():
+    ups = [{"sysid": 1, "crc": 10, "result": "success", "detail": "accepted"},
+           {"sysid": 1, "crc": 20, "result": "timeout", "detail": "no answer waiting for item 3"}]
+    good = soak.upload_verdicts(ups, {1: 1}, {1: 1}, {1: [1, 10, 10]}, {1: 10})
+    assert (good["succeeded"], good["failed_cleanly"], good["wrong"]) == (1, 1, 0)
+    mixed = soak.upload_verdicts(ups, {1: 1}, {1: 1}, {1: [1, 10, 99]}, {1: 10})
+    assert mixed["wrong"] == 1 and "never sent" in mixed["why_wrong"][0]
+    claimed = soak.upload_verdicts(ups, {1: 1}, {1: 1}, {1: [1]}, {1: 20})
+    assert claimed["wrong"] == 1                    # holds the upload that "failed"
+    honest = [dict(ups[1], detail="no final ACK ..., and the mission could not be read back (...)")]
+    ok = soak.upload_verdicts(ups[:1] + honest, {1: 1}, {1: 1}, {1: [1]}, {1: 20})
+    assert ok["wrong"] == 0
+
+
+def test_memory_growth_ignores_start_up_and_counts_a_leak():
+    flat = [9_000, 40_000] + [90_000 + (i % 3) * 100 for i in range(30)] + [120_000]
+    assert soak.memory_growth_kb(flat) < 1_000
+    leak = [9_000, 40_000] + [90_000 + i * 4_000 for i in range(30)] + [200_000]
+    assert soak.memory_growth_kb(leak) > soak.MEMORY_GROWTH_KB
+
+
+def test_generated_scenarios_are_valid_and_seeded(tmp_path):
+    for seed in range(12):
+        sc = soak.generate(seed)
+        assert sc.xml == soak.generate(seed).xml
+        f = tmp_path / f"s{seed}.xml"
+        f.write_text(sc.xml)
+        mission = soak.load_mission(f)
+        assert len(mission.aircraft) == len(sc.vehicles)
+        assert all(any(mission.can_do(a, t) for a in mission.aircraft) for t in mission.tasks)
+
+
+def test_short_soak_passes_every_invariant(tmp_path):
+    out = tmp_path / "soak.json"
+    proc = subprocess.run([sys.executable, "scripts/soak.py", "--scenarios", "3", "--quick",
+                           "--speedup", "20", "--seed", "3", "--json", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    report = json.loads(out.read_text())
+    text = proc.stdout
+    assert proc.returncode == 0, text[-3000:] + proc.stderr[-2000:]
+    assert "scenarios run: 3" in text
+    assert report["uploads"]["attempted"] > 0 and report["uploads"]["wrong"] == 0
+    assert report["uploads"]["succeeded"] + report["uploads"]["failed_cleanly"] \
+        + report["uploads"]["unverified"] == report["uploads"]["attempted"]
+    assert report["violations"] == 0
+    for label in ("fuzz inputs tried / crashes:", "bad files tried / tracebacks:",
+                  "unsigned or replayed commands sent / accepted:"):
+        line = next(x for x in report["summary"] if x.startswith(label))
+        value = line.split(":", 1)[1].strip()
+        assert value == "not run" or all(p.strip().isdigit() for p in value.split("/")), line
