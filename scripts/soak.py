@@ -63,6 +63,7 @@ LOS_FLOOR = 20.0         # m above home: below, aircraft are taking off or landi
 PAIR_WINDOW = 0.3        # mission s: two positions this close in time are compared
 MEMORY_GROWTH_KB = 40_000
 OVERLOADED = 0.8         # SITL sim time / planner time below this: the machine did not keep up
+OVERLOAD_RTT = 3.0       # mission s: a vehicle (or the proxy) this late to answer was starved of CPU
 CHECK_SYSID = 254        # the read-back GCS (the planner is 255)
 
 
@@ -182,6 +183,7 @@ class Readback:
         self.enc = mav.MAVLink(None, srcSystem=CHECK_SYSID, srcComponent=190)
         self.parsers: dict = {}
         self.addr: dict[int, tuple] = {}
+        self.rtts: list[float] = []      # wall s from a request to its answer
 
     def close(self) -> None:
         self.sock.close()
@@ -213,11 +215,13 @@ class Readback:
                 continue
             self.sock.sendto(msg.pack(self.enc), self.addr[sysid])
             self.enc.seq = (self.enc.seq + 1) % 256
-            for m in self._recv(time.monotonic() + timeout):
+            sent = time.monotonic()
+            for m in self._recv(sent + timeout):
                 if m.get_srcSystem() == sysid and getattr(m, "target_system", CHECK_SYSID) == CHECK_SYSID:
                     if m.get_type() == "MISSION_ACK" and m.type != 0:
                         return None          # DENIED: the planner is uploading; try later
                     if want(m):
+                        self.rtts.append(time.monotonic() - sent)
                         return m
         return None
 
@@ -476,6 +480,7 @@ def run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
         for p in reversed(procs):
             _stop(p)
         rb.close()
+    rb_rtts = rb.rtts
     logs = {name: (workdir / f"{name}.log").read_text(errors="replace")
             for name in ("planner", "sitl", "proxy") if (workdir / f"{name}.log").exists()}
     for name, text in logs.items():
@@ -506,11 +511,20 @@ def run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
         violations += separation_violations(tracks)
         ratio = clock_ratio(clocks)
     result["clock_ratio"] = round(ratio, 3)
+    rtts = sorted(rb_rtts) or [0.0]
+    result["rtt_mission_s"] = {"p50": round(rtts[len(rtts) // 2] * speedup, 3),
+                               "max": round(rtts[-1] * speedup, 3)}
+    late = 0.0
+    if "worst lateness" in logs.get("proxy", ""):
+        late = float(logs["proxy"].rsplit("worst lateness", 1)[1].split("ms")[0]) / 1000 * speedup
+    result["proxy_late_mission_s"] = round(late, 3)
+    overloaded = (ratio < OVERLOADED or rtts[-1] * speedup > OVERLOAD_RTT or late > OVERLOAD_RTT)
     for name, samples in rss.items():
         growth = memory_growth_kb(samples)
         if growth > MEMORY_GROWTH_KB:
             violations.append(f"memory: {name} grew {growth / 1024:.0f} MB during the run")
-    if ratio < OVERLOADED:
+    result["overloaded"] = overloaded
+    if overloaded:
         # The SITL could not hold the speedup: every planner timeout came too
         # early for it. Safety (no wrong mission, no double holding, no loss
         # of separation, no exception) is judged anyway; whether the run
@@ -547,6 +561,11 @@ def other_figures(seed: int) -> list[tuple[str, str]]:
 
 
 # ------------------------------------------------------------ main
+def _median(xs: list[float]) -> float:
+    xs = sorted(xs)
+    return xs[len(xs) // 2] if xs else 0.0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/soak", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenarios", type=int, default=200)
@@ -582,7 +601,8 @@ def main(argv: list[str] | None = None) -> int:
             for v in r["violations"] + r["uploads"]["why_wrong"]:
                 print(f"    {v}", flush=True)
             for v in r.get("not_judged", []):
-                print(f"    (overloaded, clock {r['clock_ratio']:.2f}: not judged) {v}", flush=True)
+                print(f"    (overloaded: clock {r['clock_ratio']:.2f}, answers up to "
+                      f"{r['rtt_mission_s']['max']:.1f} s late; not judged) {v}", flush=True)
         return r
 
     try:
@@ -594,7 +614,7 @@ def main(argv: list[str] | None = None) -> int:
     up = {k: sum(r["uploads"][k] for r in results)
           for k in ("attempted", "succeeded", "failed_cleanly", "wrong", "unverified")}
     violations = sum(len(r["violations"]) for r in results)
-    overloaded = [r for r in results if r.get("clock_ratio", 1.0) < OVERLOADED]
+    overloaded = [r for r in results if r.get("overloaded")]
     ratios = sorted(r.get("clock_ratio", 1.0) for r in results)
     growth = (own_rss[-1] - own_rss[0]) / 1024
     lines = [
@@ -611,9 +631,12 @@ def main(argv: list[str] | None = None) -> int:
     lines += [f"{label}: {value}" for label, value in other_figures(ns.seed)]
     lines += [f"invariant violations: {violations} (must be 0)",
               f"SITL clock held: median {ratios[len(ratios) // 2]:.2f} of the speedup, worst "
-              f"{ratios[0]:.2f}; overloaded runs (< {OVERLOADED:.0%}, finishing not judged): "
-              f"{len(overloaded)}, with {sum(len(r['not_judged']) for r in overloaded)} "
-              f"unjudged stuck/unfinished",
+              f"{ratios[0]:.2f}; vehicle answer time (mission s) median "
+              f"{_median([r.get('rtt_mission_s', {}).get('p50', 0) for r in results]):.2f}, worst "
+              f"{max(r.get('rtt_mission_s', {}).get('max', 0) for r in results):.2f}",
+              f"overloaded runs (clock < {OVERLOADED:.0%} or an answer > {OVERLOAD_RTT:g} s late; "
+              f"finishing not judged, safety still judged): {len(overloaded)}, with "
+              f"{sum(len(r['not_judged']) for r in overloaded)} unjudged stuck/unfinished",
               f"soak driver memory: {own_rss[0] / 1024:.0f} MB -> {own_rss[-1] / 1024:.0f} MB "
               f"({growth:+.0f} MB)",
               f"machine: {host['cpu']}, {host['cores_usable']} of {host['cores']} cores usable, "

@@ -21,6 +21,7 @@ from .px4_vehicle import make_vehicle
 from .vehicle import Vehicle
 
 MAX_SUBSTEP = 0.05
+CATCH_UP_SLICE = 0.5   # s sim advanced between two looks at the sockets when behind
 BATTERY_PERIOD = 0.2   # s sim between battery integrations (cheap, and plenty)
 
 
@@ -231,6 +232,12 @@ async def run(fleet: Fleet, links: dict[int, list], clock: SimClock, stop: async
         target = clock.now()
         if target - fleet.t > max_lag:
             target = fleet.t + max_lag
+        # Catch up in slices, reading the sockets in between: after a stall
+        # (a loaded machine) the vehicles answer within a slice, not after
+        # the whole catch-up (up to max_lag of sim time).
+        while target - fleet.t > CATCH_UP_SLICE and not stop.is_set():
+            fleet.advance_to(fleet.t + CATCH_UP_SLICE, on_tick)
+            await asyncio.sleep(0)
         fleet.advance_to(target, on_tick)
         try:
             await asyncio.wait_for(stop.wait(), timeout=tick_wall)

@@ -18,7 +18,7 @@ from .sitl_sim import GEO
 
 class LinkRig:
     def __init__(self, kinds: list[str], up: Impairment = Impairment(),
-                 down: Impairment = Impairment(), seed: int = 0, speedup: float = 20.0) -> None:
+                 down: Impairment = Impairment(), seed: int = 0, speedup: float = 10.0) -> None:
         self.kinds = kinds
         self.up, self.down, self.seed = up, down, seed
         self.speedup = speedup

@@ -131,8 +131,13 @@ class LossProxy:
 
     def __init__(self, target: Address, up: Impairment = Impairment(),
                  down: Impairment = Impairment(), seed: int = 0,
-                 listen: Address = ("127.0.0.1", 0)) -> None:
+                 listen: Address = ("127.0.0.1", 0), drop_types: frozenset[str] = frozenset()) -> None:
         self.target = target
+        # vehicle -> planner datagrams holding one of these MAVLink messages
+        # are all lost (e.g. MISSION_ITEM_REACHED, which ArduPilot sends once)
+        self.drop_types = drop_types
+        self.type_dropped = 0
+        self._sniffer = None
         self.listen_on = listen
         # Independent streams per direction: changing one direction's rates
         # does not change what happens in the other for the same seed.
@@ -144,6 +149,7 @@ class LossProxy:
         self._loop: asyncio.AbstractEventLoop | None = None
         self.blocked = False   # True: a total outage in both directions
         self.in_flight = 0     # copies waiting out their delay
+        self.max_late = 0.0    # wall s a delayed copy went out after its time (this process starved)
 
     async def start(self) -> "LossProxy":
         self._loop = asyncio.get_running_loop()
@@ -176,8 +182,22 @@ class LossProxy:
             self._listen.close()
 
     # -- vehicle -> planner -------------------------------------------------
+    def _carries_dropped_type(self, data: bytes) -> bool:
+        if self._sniffer is None:
+            from pymavlink.dialects.v20 import ardupilotmega as mav
+            self._sniffer = mav.MAVLink(None)
+            self._sniffer.robust_parsing = True
+        try:
+            msgs = self._sniffer.parse_buffer(data) or []
+        except Exception:
+            return False
+        return any(m.get_type() in self.drop_types for m in msgs)
+
     def _from_downstream(self, data: bytes, peer: Address) -> None:
         if self.blocked:
+            return
+        if self.drop_types and self._carries_dropped_type(data):
+            self.type_dropped += 1
             return
         up = self._upstream.get(peer)
         if up is None:
@@ -215,10 +235,12 @@ class LossProxy:
                 self._safe(send, data)
             else:
                 self.in_flight += 1
-                self._loop.call_later(wait, self._deliver, send, data)
+                self._loop.call_later(wait, self._deliver, send, data, self._loop.time() + wait)
 
-    def _deliver(self, send, data: bytes) -> None:
+    def _deliver(self, send, data: bytes, due: float) -> None:
         self.in_flight -= 1
+        assert self._loop is not None
+        self.max_late = max(self.max_late, self._loop.time() - due)
         self._safe(send, data)
 
     @staticmethod
@@ -241,7 +263,9 @@ class LossProxy:
             return (f"{name}: {c.received} in, {c.dropped} dropped, {c.duplicated} duplicated, "
                     f"{c.held} held back, {c.delivered} delivered")
         return f"lossproxy: {len(self._upstream)} peers; " + "; ".join(
-            (one("vehicle->planner", self.up), one("planner->vehicle", self.down)))
+            (one("vehicle->planner", self.up), one("planner->vehicle", self.down))) + \
+            (f"; {self.type_dropped} with {', '.join(sorted(self.drop_types))} lost"
+             if self.drop_types else "") + f"; worst lateness {self.max_late * 1000:.0f} ms"
 
 
 def impairment(rate: float, *, dup: float | None = None, reorder: float | None = None,
@@ -285,6 +309,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--listen", type=_address, required=True, help="HOST:PORT the vehicles send to")
     p.add_argument("--target", type=_address, required=True, help="HOST:PORT of the planner (udpin)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--drop-type", action="append", default=[], metavar="MSG",
+                   help="lose every vehicle -> planner datagram carrying this message (repeat)")
     for direction in ("", "up-", "down-"):
         what = {"": "both directions", "up-": "vehicle -> planner", "down-": "planner -> vehicle"}[direction]
         p.add_argument(f"--{direction}drop", type=_rate, default=None, help=f"drop rate, {what}")
@@ -310,7 +336,8 @@ def impairments(ns: argparse.Namespace) -> tuple[Impairment, Impairment]:
 
 async def _serve(ns: argparse.Namespace) -> None:
     up, down = impairments(ns)
-    proxy = await LossProxy(ns.target, up, down, ns.seed, ns.listen).start()
+    proxy = await LossProxy(ns.target, up, down, ns.seed, ns.listen,
+                            frozenset(t.upper() for t in ns.drop_type)).start()
     host, port = proxy.address
     print(f"lossproxy: listening on {host}:{port} -> {ns.target[0]}:{ns.target[1]} "
           f"up={up} down={down} seed={ns.seed}", flush=True)

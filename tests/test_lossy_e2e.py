@@ -1,8 +1,9 @@
 """`python -m planner run` through the loss proxy, three processes on real UDP:
 the mission finishes on a link losing a quarter of its datagrams each way
-(plus duplicates, reordering and delay), nobody is declared dead for a
-heartbeat that merely went missing, and a vehicle that is not in the
-mission is never sent anything."""
+(plus duplicates, reordering and delay) and every MISSION_ITEM_REACHED (sent
+once by ArduPilot: lane progress then comes from MISSION_CURRENT), nobody is
+declared dead for a heartbeat that merely went missing, and a vehicle that is
+not in the mission is never sent anything."""
 from __future__ import annotations
 
 import pytest
@@ -33,7 +34,7 @@ def test_two_planes_mission_finishes_through_a_lossy_link(processes, tmp_path):
     proxy = processes.start("-m", "tests.lossproxy", "--listen", f"127.0.0.1:{proxy_port}",
                             "--target", f"127.0.0.1:{planner_port}", "--drop", "0.25",
                             "--dup", "0.08", "--reorder", "0.08", "--delay", "0.002",
-                            "--jitter", "0.003", "--seed", "11")
+                            "--jitter", "0.003", "--seed", "11", "--drop-type", "MISSION_ITEM_REACHED")
     assert proxy.stdout.readline().startswith("lossproxy: listening")
     # a third vehicle, sysid 3, that the mission does not know
     start_fleet(processes, mission, proxy_port, SPEEDUP, "--vehicle", "fixedwing")
@@ -54,3 +55,5 @@ def test_two_planes_mission_finishes_through_a_lossy_link(processes, tmp_path):
     processes.stop_all()
     tail = proxy.stdout.read()
     assert "dropped" in tail and " 0 dropped" not in tail, tail
+    lost_reached = int(tail.split(" with MISSION_ITEM_REACHED lost")[0].rsplit("; ", 1)[1])
+    assert lost_reached >= 2, tail          # every lane end was among them

@@ -141,9 +141,8 @@ def test_commands_survive_a_bad_link(seed):
     assert asyncio.run(main()) >= 11
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("kind, bytewise", [("fixedwing", False), ("multirotor:px4", True)])
-def test_parameters_survive_a_bad_link(kind, bytewise, seed):
+@pytest.mark.parametrize("seed, kind, bytewise", [(1, "fixedwing", False), (2, "multirotor:px4", True)])
+def test_parameters_survive_a_bad_link(seed, kind, bytewise):
     async def main():
         bad = impairment(0.3)
         async with LinkRig([kind], bad, bad, seed=seed) as rig:

@@ -53,6 +53,8 @@ class _Transaction:
     retries: int = 0
     deadline: float = 0.0
     progress_at: float = 0.0   # mission time of the last step forward
+    rtt: float | None = None   # smoothed round trip, mission seconds
+    _sends: dict = field(default_factory=dict, init=False)   # what -> (first sent, times sent)
     sent_count: int = field(default=0, init=False)   # datagrams sent, for metrics
 
     @property
@@ -67,6 +69,26 @@ class _Transaction:
 
     def _finish(self, outcome: TransferOutcome) -> None:
         self.outcome = outcome
+
+    # -- round-trip time ---------------------------------------------------
+    # The spec's 250 ms per item assumes a link faster than that. At a high
+    # speedup mission seconds are short while a relay (MAVProxy) or a busy
+    # machine adds wall-clock latency that does not shrink: resending every
+    # 250 ms of mission time then floods the link with duplicates, each
+    # answered (ArduPilot: INVALID_SEQUENCE), and slows it further. So the
+    # resend period is at least twice the measured round trip (Karn: only
+    # answers to something sent once are measured).
+    def _sent(self, key, now: float) -> None:
+        self._sends[key] = (now, self._sends.get(key, (now, 0))[1] + 1)
+
+    def _answered(self, key, now: float) -> None:
+        first, times = self._sends.get(key, (now, 0))
+        if times == 1:
+            sample = now - first
+            self.rtt = sample if self.rtt is None else 0.8 * self.rtt + 0.2 * sample
+
+    def _period(self, base: float) -> float:
+        return base if self.rtt is None else max(base, 2.0 * self.rtt)
 
     def _ack(self, result: int):
         return MAV.MAVLink_mission_ack_message(
@@ -117,6 +139,7 @@ class MissionUpload(_Transaction):
     def start(self, now: float) -> list:
         self.deadline = now + COUNT_RESEND
         self.progress_at = now
+        self._sent("count", now)
         return [self._count()]
 
     def handle(self, msg, now: float) -> list:
@@ -132,9 +155,11 @@ class MissionUpload(_Transaction):
             self._verify = None            # still receiving: the upload goes on
             if seq not in self.requested or seq != self._last_sent:
                 self.progress_at = now
+                self._answered("count" if seq == 0 else seq - 1, now)
             self.requested.add(seq)
             self._last_sent = seq
             self.deadline = now + self._resend_period(seq)
+            self._sent(seq, now)
             return [self._item(seq)]
         if kind == "MISSION_ACK":
             return self._on_ack(msg, now)
@@ -169,6 +194,7 @@ class MissionUpload(_Transaction):
         self._why_verify = why
         self._verify_tries += 1
         self._verify = MissionDownload(self.target_system, self.target_component, self.mission_type)
+        self._verify.rtt = self.rtt
         return self._verify.start(now)
 
     def _verify_step(self, out: list, now: float) -> list:
@@ -198,7 +224,7 @@ class MissionUpload(_Transaction):
 
     def _resend_period(self, seq: int) -> float:
         # the last item waits a little longer: its answer is the final ACK
-        return ITEM_TIMEOUT * (2 if seq == len(self.items) - 1 else 1)
+        return self._period(ITEM_TIMEOUT * (2 if seq == len(self.items) - 1 else 1))
 
     def tick(self, now: float) -> list:
         if self.done:
@@ -219,11 +245,13 @@ class MissionUpload(_Transaction):
                 f"({self.retries - 1} resends)", self._last_sent))
             return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
         if self._last_sent is None:
-            self.deadline = now + COUNT_RESEND
+            self.deadline = now + self._period(COUNT_RESEND)
+            self._sent("count", now)
             return [self._count()]
         # The vehicle's next request (or our item) was lost: send the item again.
         self._resent_last = self._all_sent
         self.deadline = now + self._resend_period(self._last_sent)
+        self._sent(self._last_sent, now)
         return [self._item(self._last_sent)]
 
 
@@ -283,6 +311,7 @@ class MissionDownload(_Transaction):
     def start(self, now: float) -> list:
         self.deadline = now + COUNT_RESEND
         self.progress_at = now
+        self._sent("list", now)
         return [self._request_list()]
 
     def handle(self, msg, now: float) -> list:
@@ -292,10 +321,12 @@ class MissionDownload(_Transaction):
         if kind == "MISSION_COUNT" and self.count is None:
             self.count = msg.count
             self.progress_at = now
+            self._answered("list", now)
             if self.count == 0:
                 self._finish(TransferOutcome(TransferResult.SUCCESS, "empty", None, ()))
                 return [self._ack(MAV.MAV_MISSION_ACCEPTED)]
-            self.deadline = now + ITEM_TIMEOUT
+            self.deadline = now + self._period(ITEM_TIMEOUT)
+            self._sent(0, now)
             return [self._request(0)]
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.count is not None:
             if msg.seq != len(self.received):
@@ -305,13 +336,15 @@ class MissionDownload(_Transaction):
                 item = MissionItem(item.command, item.frame, item.param1, item.param2,
                                    item.param3, item.param4, round(msg.x * 1e7),
                                    round(msg.y * 1e7), msg.z, item.autocontinue)
+            self._answered(len(self.received), now)
             self.received.append(item)
             self.progress_at = now
             if len(self.received) == self.count:
                 self._finish(TransferOutcome(TransferResult.SUCCESS, "downloaded", None,
                                              tuple(self.received)))
                 return [self._ack(MAV.MAV_MISSION_ACCEPTED)]
-            self.deadline = now + ITEM_TIMEOUT
+            self.deadline = now + self._period(ITEM_TIMEOUT)
+            self._sent(len(self.received), now)
             return [self._request(len(self.received))]
         if kind == "MISSION_ACK" and msg.type not in (
                 MAV.MAV_MISSION_ACCEPTED, MAV.MAV_MISSION_ERROR, MAV.MAV_MISSION_INVALID_SEQUENCE):
@@ -335,7 +368,9 @@ class MissionDownload(_Transaction):
                 len(self.received) if self.count is not None else None))
             return []
         if self.count is None:
-            self.deadline = now + COUNT_RESEND
+            self.deadline = now + self._period(COUNT_RESEND)
+            self._sent("list", now)
             return [self._request_list()]
-        self.deadline = now + ITEM_TIMEOUT
+        self.deadline = now + self._period(ITEM_TIMEOUT)
+        self._sent(len(self.received), now)
         return [self._request(len(self.received))]

@@ -112,6 +112,7 @@ class MissionController:
         self._flying: dict[str, tuple[int, bool]] = {}   # name -> (landed state, armed)
         self._planned_version = -1
         self._started_at: dict[str, float] = {}   # aircraft -> when its task mission started
+        self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
         self.finished_reason = ""
 
     # -- helpers -------------------------------------------------------------
@@ -483,10 +484,12 @@ class MissionController:
     def _progress_from_current(self, ac: Aircraft, msg) -> None:
         """MISSION_ITEM_REACHED is sent once (ArduPilot): on a lossy link the
         one for a lane's end can be lost, and the task would never end.
-        MISSION_CURRENT comes again every second: an item before the current
-        one has been flown. Trusted only once this plan has been started and
-        when its `total` matches the plan, so that a late MISSION_CURRENT of
-        the previous mission cannot mark lanes of this one."""
+        MISSION_CURRENT comes again every second: seen on a lane's last item
+        and then on the item right after it, that lane has been flown. Only
+        that step counts: a jump (a failsafe's landing sequence, DO_JUMP)
+        flies nothing. Trusted only once this plan has been started and when
+        its `total` matches the plan, so that a late MISSION_CURRENT of the
+        previous mission cannot mark lanes of this one."""
         assert ac.plan is not None
         started = self._started_at.get(ac.name)
         if started is None or self.now() - started < STALE_CURRENT_S:
@@ -495,10 +498,11 @@ class MissionController:
         expected = len(ac.plan) - (1 if ac.profile is not None and ac.profile.home_at_seq0 else 0)
         if total not in (0, 0xFFFF) and total != expected:
             return
-        passed = [seq for seq in ac.plan.lane_end_seq if seq < msg.seq]
-        if passed:
+        previous = self._last_current.get(ac.name)
+        self._last_current[ac.name] = msg.seq
+        if previous in ac.plan.lane_end_seq and previous < msg.seq <= previous + 2:
             with self.phases.phase("executing") as sample, PhaseClock.computing(sample):
-                self._lane_progress(ac, max(passed))
+                self._lane_progress(ac, previous)
 
     def _lane_progress(self, ac: Aircraft, seq: int) -> None:
         assert ac.plan is not None and ac.task is not None
@@ -700,6 +704,7 @@ class MissionController:
     async def _start_task(self, ac: Aircraft, task: Task, plan: PlannedMission) -> None:
         assert ac.profile is not None
         self._started_at.pop(ac.name, None)    # the vehicle's MISSION_CURRENT is the old plan's now
+        self._last_current.pop(ac.name, None)
         result = await self.upload(ac, plan)
         failure = None if result.ok else f"mission upload: {result.detail}"
         if failure is None:
