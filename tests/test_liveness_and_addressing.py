@@ -72,7 +72,9 @@ def test_lossy_live_link_is_never_lost_and_a_dead_one_is_found_in_time():
             cut = clock.now()
             await rig.wait_for(lambda: all(link_lost(clock.now(), tel.get(s), TIMEOUT) for s in (1, 2)),
                                what="the link to be declared lost")
-            assert TIMEOUT < clock.now() - cut < TIMEOUT + 2.0
+            # the last message got through a little before the cut (at most the
+            # proxy's hold plus a telemetry period), and it is found within 2 s
+            assert TIMEOUT - 1.0 < clock.now() - cut < TIMEOUT + 2.0
     asyncio.run(main())
 
 

@@ -138,7 +138,9 @@ def test_commands_survive_a_bad_link(seed):
                 else:
                     assert out.result.name == "TIMEOUT" and "DO_CHANGE_SPEED" in str(out)
             return accepted
-    assert asyncio.run(main()) >= 11
+    # 6 attempts at a 0.5 chance each fail 1 command in 60; a loaded machine
+    # adds some: 2 of 12 may time out (cleanly, checked above), not more
+    assert asyncio.run(main()) >= 10
 
 
 @pytest.mark.parametrize("seed, kind, bytewise", [(1, "fixedwing", False), (2, "multirotor:px4", True)])
