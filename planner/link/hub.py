@@ -71,6 +71,7 @@ class Hub:
         self.signing = signing   # when set: sign everything, drop what is not signed by the key
         self._sink = _Capture()
         self.encoder = MAV.MAVLink(self._sink, srcSystem=sysid, srcComponent=compid)
+        self.sysid, self.compid = sysid, compid
         self.transports: list[Transport] = []
         self.routes: dict[int, Route] = {}
         self._parsers: dict[tuple[int, Address], MAV.MAVLink] = {}
@@ -82,6 +83,7 @@ class Hub:
         self.received = 0
         self.bad_packets = 0
         self.unauthenticated = 0   # frames dropped by signing (unsigned, wrong key, replayed)
+        self.not_for_us = 0   # addressed to another system or component: ignored
 
     # -- links -------------------------------------------------------------
     async def connect(self, url: str) -> Transport:
@@ -165,7 +167,10 @@ class Hub:
                 else:
                     route.last_heard = now
             if not self._for_us(msg):
-                continue      # a reply meant for another GCS on the same link (MAVSDK drops it too)
+                # Another GCS's conversation with a vehicle (MAVLink routing
+                # forwards it to every link): never ours to answer or act on.
+                self.not_for_us += 1
+                continue
             for txn, _ in list(self._active):
                 if txn.target_system == src and not txn.done:
                     self._send_all(src, txn.handle(msg, now))
@@ -174,9 +179,13 @@ class Hub:
         self._reap()
 
     def _for_us(self, msg) -> bool:
-        """Addressed to this GCS, or to everyone (0), or not addressed at all (telemetry)."""
-        return (getattr(msg, "target_system", 0) in (0, self.sysid)
-                and getattr(msg, "target_component", 0) in (0, self.compid))
+        """Broadcast (target 0) or addressed to this GCS; messages without a
+        target (telemetry) are for everyone. MAVSDK drops a COMMAND_ACK whose
+        non-zero target ids are not its own; the same holds for every reply."""
+        target = getattr(msg, "target_system", 0)
+        if target not in (0, self.sysid):
+            return False
+        return getattr(msg, "target_component", 0) in (0, self.compid)
 
     # -- send --------------------------------------------------------------
     def pack(self, msg) -> bytes:

@@ -233,6 +233,9 @@ def write_report(c: MissionController, cfg: SessionConfig) -> dict[str, Path]:
                      for e in c.timeline.events],
         "advisories": [{"time": r.time, "aircraft": r.name, "sense": r.sense, "target": r.target,
                         "intruder": r.intruder} for r in c.advisories],
+        "uploads": [{"time": u.time, "aircraft": u.name, "sysid": u.sysid, "items": u.items,
+                     "result": u.result, "detail": u.detail, "item": u.item, "crc": u.crc}
+                    for u in c.uploads],
         "phases": c.phases.summary(),
         # for tools that line the tlog (stamped unix_start + mission time) up with the timeline
         "unix_start": c.clock.unix() - c.clock.now(),
