@@ -15,12 +15,8 @@ and each checked against invariants:
   * no exception (no traceback in any process's output), no stuck state (the
     planner ends by itself, before its --max-duration), memory flat.
 
-Figures of the other parts of issue 6 (fuzzing, bad mission files, signing)
-come from functions their modules provide, when they exist:
-  tests.fuzzing.soak_figures(seed) -> {"inputs": int, "crashes": int}
-  tests.badxml.soak_figures(seed)  -> {"files": int, "tracebacks": int}
-  tests.signing.soak_figures(seed) -> {"sent": int, "accepted": int}
-and the line says "not run" when they do not.
+The figures of the other parts of issue 6 (socket fuzzing, bad mission
+files, forged commands to a signing vehicle) come from tests/robustness.py.
 
 Usage: scripts/soak [--scenarios 200] [--seed 1] [--jobs 2] [--speedup 25]
 Prints the figures and the machine; writes out/soak.json (--json).
@@ -28,7 +24,6 @@ Prints the figures and the machine; writes out/soak.json (--json).
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import math
 import os
@@ -537,27 +532,25 @@ def run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
 
 
 # ------------------------------------------------------------ other figures
-OTHER_FIGURES = [
-    ("fuzz inputs tried / crashes", "tests.fuzzing", ("inputs", "crashes")),
-    ("bad files tried / tracebacks", "tests.badxml", ("files", "tracebacks")),
-    ("unsigned or replayed commands sent / accepted", "tests.signing", ("sent", "accepted")),
-]
-
-
 def other_figures(seed: int) -> list[tuple[str, str]]:
-    """The figures of the parts of issue 6 this script does not run itself:
-    from their modules' soak_figures() when those exist, else "not run"."""
-    out = []
-    for label, module, keys in OTHER_FIGURES:
-        try:
-            mod = importlib.import_module(module)
-            figures = getattr(mod, "soak_figures")
-        except (ImportError, AttributeError):
-            out.append((label, "not run"))
-            continue
-        got = figures(seed)
-        out.append((label, " / ".join(str(got[k]) for k in keys)))
-    return out
+    """The figures of the parts of issue 6 this script does not run itself
+    (tests/robustness.py: the socket fuzzer against a running SITL, the
+    hostile mission files through the CLI, forged commands to a signing
+    vehicle), in the soak's table."""
+    from tests import robustness as rb
+    fuzz = rb.fuzz_figures(seed, 5000)
+    files = rb.bad_file_figures()
+    sig = rb.signing_figures(20)
+    forged = ("unsigned", "wrong_key", "replayed", "old_timestamp")
+    return [
+        ("fuzz inputs tried / crashes", f"{fuzz['inputs']} / {fuzz['crashes']}"),
+        ("bad files tried / tracebacks", f"{files['files']} / {files['tracebacks']}"
+                                         f" (wrong exit status {files['wrong_exit']})"),
+        ("unsigned or replayed commands sent / accepted",
+         f"{sum(sig[k + '_sent'] for k in forged)} / {sum(sig[k + '_accepted'] for k in forged)}"
+         f" (signed: {sig['signed_accepted']} of {sig['signed_sent']} obeyed;"
+         f" key in output: {'YES' if sig['key_in_output'] else 'no'})"),
+    ]
 
 
 # ------------------------------------------------------------ main
@@ -628,7 +621,10 @@ def main(argv: list[str] | None = None) -> int:
         f"failed cleanly: {up['failed_cleanly']}, wrong: {up['wrong']} (must be 0), "
         f"not read back: {up['unverified']}",
     ]
-    lines += [f"{label}: {value}" for label, value in other_figures(ns.seed)]
+    others = other_figures(ns.seed) if not ns.quick else [
+        ("fuzz, bad files, forged commands", "not run with --quick (tests/test_fuzz_sockets.py, "
+         "tests/test_mission_xml.py and tests/test_signing.py run them in the suite)")]
+    lines += [f"{label}: {value}" for label, value in others]
     lines += [f"invariant violations: {violations} (must be 0)",
               f"SITL clock held: median {ratios[len(ratios) // 2]:.2f} of the speedup, worst "
               f"{ratios[0]:.2f}; vehicle answer time (mission s) median "
