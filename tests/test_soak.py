@@ -98,8 +98,28 @@ def test_short_soak_passes_every_invariant(tmp_path):
     assert report["uploads"]["succeeded"] + report["uploads"]["failed_cleanly"] \
         + report["uploads"]["unverified"] == report["uploads"]["attempted"]
     assert report["violations"] == 0
-    for label in ("fuzz inputs tried / crashes:", "bad files tried / tracebacks:",
-                  "unsigned or replayed commands sent / accepted:"):
-        line = next(x for x in report["summary"] if x.startswith(label))
-        value = line.split(":", 1)[1].strip()
-        assert value == "not run" or all(p.strip().isdigit() for p in value.split("/")), line
+    # --quick leaves the fuzz, bad-file and forged-command figures to their own tests
+    assert any(x.startswith("fuzz, bad files, forged commands: not run with --quick")
+               for x in report["summary"])
+
+
+def test_the_soak_reports_the_robustness_figures_from_their_own_runs():
+    """What the full soak prints for fuzzing, bad files and signing comes
+    from tests/robustness.py's real runs (one cheap fuzz round here)."""
+    sys.path[:0] = [str(ROOT / "scripts")]
+    try:
+        import soak
+        from tests import robustness
+        real = (robustness.fuzz_figures, robustness.bad_file_figures, robustness.signing_figures)
+        robustness.fuzz_figures = lambda seed, n: real[0](seed, 200)
+        robustness.bad_file_figures = lambda: real[1](sorted((ROOT / "tests/data/broken").glob("*.xml"))[:3])
+        robustness.signing_figures = lambda n: real[2](3)
+        try:
+            lines = dict(soak.other_figures(1))
+        finally:
+            robustness.fuzz_figures, robustness.bad_file_figures, robustness.signing_figures = real
+    finally:
+        sys.path.remove(str(ROOT / "scripts"))
+    assert lines["fuzz inputs tried / crashes"] == "200 / 0"
+    assert lines["bad files tried / tracebacks"].startswith("3 / 0")
+    assert lines["unsigned or replayed commands sent / accepted"].startswith("12 / 0 (signed: 3 of 3 obeyed")
