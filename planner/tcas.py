@@ -4,8 +4,19 @@ descends, and each returns to its planned altitude when the pair diverges.
 
 Pure: `Tcas.step(now, traffic)` takes the reported tracks and time and returns
 the advisories; the runtime turns them into altitude commands. All pairs are
-tested at once with numpy. Thresholds follow Paparazzi's module (TAU_TA 10 s,
-TAU_RA 5 s, DMOD 10 m, ALIM 15 m): see ../shared/reference/tcas.md.
+screened at once with numpy (a k-d tree first for large fleets). Thresholds
+follow Paparazzi's module (TAU_TA 10 s, TAU_RA 5 s, DMOD 10 m, ALIM 15 m),
+the range test uses TCAS II's modified tau: see ../shared/reference/tcas.md.
+
+Senses. Every pair in resolution is oriented: one member is the *upper*
+(the one already higher; at equal altitude the higher sysid, so the lower
+sysid descends as in Paparazzi). An aircraft with nobody in conflict above
+it climbs, one with nobody below it descends, one with conflicts on both
+sides holds its altitude. So within one cycle each aircraft has one sense
+for all its conflicts, the upper of every pair moves up relative to the
+lower (never both climbing, never both descending), and an orientation,
+once set, stays until the pair clears, except for one reversal when an
+aircraft keeps moving against its advisory.
 """
 from __future__ import annotations
 
@@ -17,6 +28,10 @@ import numpy as np
 from .mission.model import TcasSettings
 
 HUGE = 1e9
+CO_ALTITUDE = 0.5      # m: closer than this, two aircraft are "at equal altitude"
+WRONG_WAY = 0.5        # m/s against the advised sense counts as not complying
+PROGRESS = 0.5         # m an aircraft must have moved its way after reversal_cycles
+DENSE_MAX = 200        # up to this many aircraft every pair is screened directly
 
 
 class Threat(enum.IntEnum):
@@ -41,7 +56,7 @@ class ResolutionAdvisory:
     sysid: int
     sense: int             # +1 climb, -1 descend, 0 hold altitude
     target_altitude: float
-    intruder: int
+    intruder: int          # the most urgent of its intruders
     tau: float
 
 
@@ -53,147 +68,331 @@ class TcasDecision:
     new_ta: list[tuple[int, int, float]] = field(default_factory=list)
     returning: list[int] = field(default_factory=list)   # RA over: back to planned altitude
     stale: list[int] = field(default_factory=list)       # tracks too old to trust
+    reversals: list[tuple[int, int]] = field(default_factory=list)   # pairs whose senses swapped
+    noncompliant: list[tuple[int, str]] = field(default_factory=list)   # (sysid, what it did)
+    no_room: list[tuple[int, int]] = field(default_factory=list)     # pairs the band cannot part
 
 
 @dataclass
 class _Pair:
     threat: Threat
-    senses: dict[int, int]
-    targets: dict[int, float]
+    upper: int = 0             # RA: the member that goes up relative to the other
+    tau: float = HUGE
+    diverging: int = 0         # consecutive cycles diverging (hysteresis of the end)
+    wrong: dict[int, int] = field(default_factory=dict)   # consecutive wrong-way cycles
+    reversed: bool = False
+
+
+@dataclass
+class _Manoeuvre:
+    """What one aircraft in resolution was told, to keep it steady."""
+
+    sense: int
+    target: float
+    intruders: frozenset[int]
+    start_alt: float
+    cycles: int = 0
+    reported: bool = False
+
+
+@dataclass
+class _PairMetrics:
+    """Per screened pair (i < j by sysid), as numpy arrays."""
+
+    i: np.ndarray
+    j: np.ndarray
+    tau: np.ndarray
+    ra: np.ndarray
+    ta: np.ndarray
+    clear: np.ndarray          # diverging and not inside
 
 
 class Tcas:
     def __init__(self, settings: TcasSettings) -> None:
         self.s = settings
         self.pairs: dict[tuple[int, int], _Pair] = {}
+        self.manoeuvres: dict[int, _Manoeuvre] = {}
 
     def in_resolution(self, sysid: int) -> bool:
-        return any(sysid in key and p.threat is Threat.RA for key, p in self.pairs.items())
+        return sysid in self.manoeuvres
 
+    # -- screening: all pairs at once ------------------------------------------------
+    def _screen(self, p: np.ndarray, v: np.ndarray, extra: list[tuple[int, int]]) -> _PairMetrics:
+        s = self.s
+        n = len(p)
+        if n <= DENSE_MAX:
+            i, j = np.triu_indices(n, k=1)
+        else:
+            from scipy.spatial import cKDTree
+            # A pair with tau_mod < tau_ta is closer than dmod + tau_ta x its
+            # closing speed (r^2 - dmod^2 < tau r |dv|): nothing farther can alert.
+            speed = float(np.max(np.hypot(v[:, 0], v[:, 1]))) if n else 0.0
+            reach = s.dmod + s.tau_ta * 2.0 * speed + 1.0
+            ij = cKDTree(p[:, :2]).query_pairs(reach, output_type="ndarray")
+            if extra:
+                ij = np.unique(np.vstack([ij.reshape(-1, 2), np.array(extra)]), axis=0)
+            i, j = np.minimum(ij[:, 0], ij[:, 1]), np.maximum(ij[:, 0], ij[:, 1])
+        d = p[j] - p[i]
+        dv = v[i] - v[j]
+        r2 = d[:, 0] ** 2 + d[:, 1] ** 2                     # horizontal range squared
+        closing = d[:, 0] * dv[:, 0] + d[:, 1] * dv[:, 1]    # -r * dr/dt: > 0 closing
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Modified tau of TCAS II, (r - DMOD^2/r) / (-dr/dt): protective
+            # when the closure is slow; 0 once within DMOD.
+            tau = np.where(closing > 1e-9, np.maximum(r2 - s.dmod ** 2, 0.0) / closing, HUGE)
+            dz = d[:, 2]
+            vz = -dv[:, 2]                                    # rate of change of dz
+            t_coalt = np.where(dz * vz < 0, -dz / vz, HUGE)
+            w2 = dv[:, 0] ** 2 + dv[:, 1] ** 2
+            # horizontal miss distance if both keep their velocities (TCAS II's HMD filter)
+            miss2 = np.where(closing > 1e-9, r2 - closing ** 2 / w2, r2)
+        near_h = r2 < s.dmod ** 2
+        level = np.abs(dz) < s.zthr
+        ra = (((tau < s.tau_ra) & (miss2 < s.hmd ** 2)) | near_h) & (level | (t_coalt < s.tau_ra))
+        ta = ((tau < s.tau_ta) | near_h) & (level | (t_coalt < s.tau_ta))
+        clear = (closing <= 0) & ~near_h      # apart and opening: no return into conflict
+        return _PairMetrics(i, j, tau, ra, ta, clear)
+
+    # -- one cycle ---------------------------------------------------------------------
     def step(self, now: float, traffic: list[Track]) -> TcasDecision:
         s = self.s
         out = TcasDecision()
-        fresh = [t for t in traffic if t.age <= s.max_age]
-        out.stale = [t.sysid for t in traffic if t.age > s.max_age]
+        ages = {t.sysid: t.age for t in traffic}
+        fresh = sorted((t for t in traffic if t.age <= s.max_age), key=lambda t: t.sysid)
+        out.stale = sorted(t.sysid for t in traffic if t.age > s.max_age)
         ids = [t.sysid for t in fresh]
-        before_ra = {sid for key, p in self.pairs.items() if p.threat is Threat.RA for sid in key}
-        if len(fresh) < 2:
-            for key in list(self.pairs):
-                if self.pairs[key].threat is Threat.RA:
-                    out.cleared.append(key)
-            self.pairs.clear()
-            out.returning = sorted(before_ra)
-            return out
-        p = np.array([t.position for t in fresh], dtype=float)
-        v = np.array([t.velocity for t in fresh], dtype=float)
-        d = p[None, :, :] - p[:, None, :]          # d[i, j] = p_j - p_i
-        dv = v[:, None, :] - v[None, :, :]         # dv[i, j] = v_i - v_j
-        r2 = np.einsum("ijk,ijk->ij", d, d)
-        closing = np.einsum("ijk,ijk->ij", d, dv)  # > 0 when closing
-        with np.errstate(divide="ignore", invalid="ignore"):
-            # Modified tau (TCAS II): (r^2 - DMOD^2) / (r * rdot) * r, i.e.
-            # protective at slow closure; falls back to 0 inside DMOD.
-            tau = np.where(closing > 1e-9, np.maximum(r2 - s.dmod ** 2, 0.0) / closing, HUGE)
-        dz = d[:, :, 2]
-        vz_rel = -dv[:, :, 2]                      # rate of change of dz
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_coalt = np.where(dz * vz_rel < 0, -dz / vz_rel, HUGE)
-        horiz = np.hypot(d[:, :, 0], d[:, :, 1])
-        inside = (horiz < s.dmod) & (np.abs(dz) < 2 * s.alim)
-        vertical = (np.abs(dz) < 2 * s.alim) | (t_coalt < s.tau_ra)
-        ra_now = ((tau < s.tau_ra) & vertical) | inside
-        ta_now = ((tau < s.tau_ta) & ((np.abs(dz) < 3 * s.alim) | (t_coalt < s.tau_ta))) | inside
-        diverging = closing <= 0
+        index = {sid: k for k, sid in enumerate(ids)}
+        p = np.array([t.position for t in fresh], dtype=float).reshape(-1, 3)
+        v = np.array([t.velocity for t in fresh], dtype=float).reshape(-1, 3)
+        before = set(self.manoeuvres)
 
-        n = len(fresh)
         keep: dict[tuple[int, int], _Pair] = {}
-        candidates: list[tuple[float, int, int]] = []
-        for i in range(n):
-            for j in range(i + 1, n):
-                key = (ids[i], ids[j])
+        # Pairs in resolution with a member not heard recently coast on their
+        # advisory (the intruder is still out there), up to 3 x max_age
+        # (Paparazzi drops an intruder then).
+        tracked = []
+        for key, pair in self.pairs.items():
+            if key[0] in index and key[1] in index:
+                tracked.append((index[key[0]], index[key[1]]))
+            elif pair.threat is Threat.RA:
+                if max(ages.get(key[0], HUGE), ages.get(key[1], HUGE)) <= 3 * s.max_age:
+                    keep[key] = pair
+                else:
+                    out.cleared.append(key)
+        new: list[tuple[float, tuple[int, int]]] = []
+        if len(fresh) >= 2:
+            m = self._screen(p, v, tracked)
+            watched = np.zeros(len(m.i), dtype=bool)
+            if self.pairs:
+                known = {(index[a], index[b]) for a, b in self.pairs if a in index and b in index}
+                watched = np.fromiter(((a, b) in known for a, b in zip(m.i.tolist(), m.j.tolist())),
+                                      dtype=bool, count=len(m.i))
+            for k in np.flatnonzero(m.ra | m.ta | watched).tolist():
+                key = (ids[m.i[k]], ids[m.j[k]])
                 old = self.pairs.get(key)
+                tau = float(m.tau[k])
                 if old is not None and old.threat is Threat.RA:
-                    if diverging[i, j] and not inside[i, j]:
+                    old.diverging = old.diverging + 1 if m.clear[k] else 0
+                    if old.diverging >= s.clear_cycles:
                         out.cleared.append(key)
                         continue
+                    old.tau = tau
                     keep[key] = old
-                    continue
-                if ra_now[i, j]:
-                    candidates.append((float(tau[i, j]), i, j))
-                elif ta_now[i, j]:
+                elif m.ra[k]:
+                    new.append((tau, key))
+                elif m.ta[k]:
                     if old is None:
-                        out.new_ta.append((key[0], key[1], float(tau[i, j])))
-                    keep[key] = _Pair(Threat.TA, {}, {})
-        for key, pair in list(self.pairs.items()):
-            if key not in keep and pair.threat is Threat.RA and key not in out.cleared:
-                out.cleared.append(key)   # one of the two is gone or stale
+                        out.new_ta.append((key[0], key[1], tau))
+                    keep[key] = _Pair(Threat.TA, tau=tau)
+        alt = {sid: float(p[k, 2]) for sid, k in index.items()}
+        vz = {sid: float(v[k, 2]) for sid, k in index.items()}
+        self._check_compliance(keep, alt, vz, out)
 
-        # Senses: an aircraft flies one sense per cycle. Established RAs keep
-        # theirs (no reversals); new pairs, most urgent first, complement them.
-        sense: dict[int, int] = {}
-        for pair in keep.values():
-            if pair.threat is Threat.RA:
-                for sid, sn in pair.senses.items():
-                    sense.setdefault(sid, sn)
-        index = {sid: k for k, sid in enumerate(ids)}
-        for t, i, j in sorted(candidates):
-            a, b = ids[i], ids[j]
-            sa, sb = sense.get(a), sense.get(b)
-            if sa is None and sb is None:
-                dz_ab = p[j, 2] - p[i, 2]
-                if dz_ab > s.alim / 2:
-                    sa, sb = -1, +1
-                elif dz_ab < -s.alim / 2:
-                    sa, sb = +1, -1
-                else:   # co-altitude: the lower sysid descends (Paparazzi's rule)
-                    sa, sb = (-1, +1) if a < b else (+1, -1)
-            elif sa is None:
-                sa = -sb
-            elif sb is None:
-                sb = -sa
-            elif sa == sb and sa != 0:
-                # Both already committed the same way by other threats: neither
-                # reverses; the one nearer the other's way holds its altitude
-                # (the higher of two descenders, the lower of two climbers).
-                a_first = (p[i, 2], -a) > (p[j, 2], -b)   # a is higher (tie: lower sysid)
-                if (sa < 0) == a_first:
-                    sa = 0
-                else:
-                    sb = 0
-            sense[a], sense[b] = sa, sb
-            za, zb = p[i, 2], p[j, 2]
-            targets = {a: self._target(sa, za, zb, fresh[i].planned_altitude),
-                       b: self._target(sb, zb, za, fresh[j].planned_altitude)}
-            keep[(a, b)] = _Pair(Threat.RA, {a: sa, b: sb}, targets)
-            out.new_ra.append((a, b, t))
+        # New conflicts, most urgent first, are oriented: the higher goes up.
+        for tau, (a, b) in sorted(new):
+            keep[(a, b)] = _Pair(Threat.RA, upper=self._upper(a, b, alt, keep), tau=tau)
+            out.new_ra.append((a, b, tau))
         self.pairs = keep
 
-        # One advisory per aircraft: its sense, to the most demanding target.
-        for (a, b), pair in keep.items():
-            if pair.threat is not Threat.RA:
-                continue
-            for me, other in ((a, b), (b, a)):
-                sn = sense[me]
-                target = pair.targets.get(me)
-                if target is None or pair.senses.get(me) != sn:
-                    i, j = index[me], index[other]
-                    target = self._target(sn, p[i, 2], p[j, 2], fresh[i].planned_altitude)
-                    pair.senses[me], pair.targets[me] = sn, target
-                prev = out.advisories.get(me)
-                if prev is None or (sn > 0 and target > prev.target_altitude) or (
-                        sn < 0 and target < prev.target_altitude) or sn != prev.sense:
-                    i, j = index[me], index[other]
-                    out.advisories[me] = ResolutionAdvisory(me, sn, target, other, float(tau[i, j]))
-        now_ra = set(out.advisories)
-        out.returning = sorted(before_ra - now_ra)
+        senses, graph = self._senses(alt, out)
+        self._advise(senses, graph, alt, {t.sysid: t.planned_altitude for t in fresh}, out)
+        out.returning = sorted(before - set(self.manoeuvres))
         return out
 
-    def _target(self, sense: int, own: float, intruder: float, planned: float) -> float:
+    def _upper(self, a: int, b: int, alt: dict[int, float], pairs: dict) -> int:
+        """Which of a new pair goes up: the one already higher; at equal
+        altitude the one already climbing (or the other of one already
+        descending) for its other conflicts, else the higher sysid."""
+        dz = alt[b] - alt[a]
+        if abs(dz) >= CO_ALTITUDE:
+            return b if dz > 0 else a
+        sa, sb = (self._sense_now(x, pairs) for x in (a, b))
+        if sa > 0 or sb < 0:
+            return a
+        if sb > 0 or sa < 0:
+            return b
+        return max(a, b)
+
+    @staticmethod
+    def _sense_now(sysid: int, pairs: dict[tuple[int, int], _Pair]) -> int:
+        above = below = False
+        for key, pair in pairs.items():
+            if pair.threat is Threat.RA and sysid in key:
+                if pair.upper == sysid:
+                    below = True
+                else:
+                    above = True
+        return 0 if above == below else (+1 if below else -1)
+
+    def _check_compliance(self, pairs: dict[tuple[int, int], _Pair], alt: dict[int, float],
+                          vz: dict[int, float], out: TcasDecision) -> None:
+        """Count the cycles each member of a resolving pair moves against its
+        advisory; after `reversal_cycles` of it, with the pair's vertical gap
+        closing, the pair reverses once (the non-complier goes its own way,
+        the other the opposite). Also says who has not moved its way at all."""
         s = self.s
-        if sense > 0:
-            target = max(planned, max(own, intruder) + s.alim)
-        elif sense < 0:
-            target = min(planned, min(own, intruder) - s.alim)
-        else:
-            target = own
-        return float(min(max(target, s.min_altitude), s.max_altitude))
+        for key, pair in pairs.items():
+            if pair.threat is not Threat.RA or key[0] not in alt or key[1] not in alt:
+                continue
+            upper = pair.upper
+            lower = key[0] if upper == key[1] else key[1]
+            gap_rate = vz[upper] - vz[lower]      # < 0: the vertical gap is closing
+            for me in key:
+                man = self.manoeuvres.get(me)
+                if man is None or man.sense == 0:
+                    pair.wrong[me] = 0
+                    continue
+                if man.sense * vz[me] < -WRONG_WAY:
+                    pair.wrong[me] = pair.wrong.get(me, 0) + 1
+                else:
+                    pair.wrong[me] = 0
+                if (pair.wrong[me] >= s.reversal_cycles and not pair.reversed
+                        and gap_rate < -WRONG_WAY):
+                    pair.upper = me if man.sense < 0 else (key[0] if me == key[1] else key[1])
+                    pair.reversed = True
+                    pair.wrong = {}
+                    out.reversals.append(key)
+                    out.noncompliant.append((me, f"{'descending' if man.sense > 0 else 'climbing'} "
+                                                 f"at {abs(vz[me]):.1f} m/s against its advisory"))
+                    break
+        for me, man in self.manoeuvres.items():
+            if me not in alt or man.sense == 0 or man.reported:
+                continue
+            man.cycles += 1
+            moved = (alt[me] - man.start_alt) * man.sense
+            if (man.cycles >= s.reversal_cycles and moved < PROGRESS
+                    and abs(man.target - alt[me]) > 1.0):
+                man.reported = True
+                out.noncompliant.append((me, f"has not {'climbed' if man.sense > 0 else 'descended'} "
+                                             f"after {man.cycles} checks ({moved:+.1f} m)"))
+
+    def _senses(self, alt: dict[int, float], out: TcasDecision) -> tuple[dict[int, int], _Graph]:
+        """One sense per aircraft from the orientation of its pairs, within the
+        altitude band: an aircraft that cannot climb (ceiling) or descend
+        (floor) holds, and the other of its pair takes the whole manoeuvre.
+
+        An aircraft's place in its stack of conflicts (the longest chain of
+        oriented pairs below it and above it) gives the sense: top climbs,
+        bottom descends, the middle of three holds. Stacks of four or more
+        cannot be complementary with three senses; their upper half climbs
+        and lower half descends, to stacked targets (see _advise)."""
+        s = self.s
+        g = _Graph([(key, pr.upper) for key, pr in self.pairs.items() if pr.threat is Threat.RA])
+        senses = {}
+        for x in g.members:
+            up, down = g.depth(x, g.above), g.depth(x, g.below)
+            if up + down <= 2:
+                senses[x] = +1 if up == 0 else -1 if down == 0 else 0
+            else:
+                senses[x] = (down > up) - (down < up)
+        margin = s.alim / 3
+
+        def room(x: int, sense: int) -> bool:
+            if x not in alt:
+                return True
+            return (s.max_altitude - alt[x] if sense > 0 else alt[x] - s.min_altitude) >= margin
+
+        for x in g.members:
+            man = self.manoeuvres.get(x)
+            if senses[x] != 0 and (man is None or man.sense != senses[x]) and not room(x, senses[x]):
+                senses[x] = 0
+        for upper, lower in g.edges:
+            if senses[upper] > senses[lower] or (senses[upper] == senses[lower] != 0):
+                continue
+            if not g.below.get(lower) and room(lower, -1):
+                senses[lower] = -1
+            elif not g.above.get(upper) and room(upper, +1):
+                senses[upper] = +1
+            else:
+                out.no_room.append((min(upper, lower), max(upper, lower)))
+        return senses, g
+
+    def _advise(self, senses: dict[int, int], g: "_Graph", alt: dict[int, float],
+                planned: dict[int, float], out: TcasDecision) -> None:
+        """Targets: ALIM beyond the intruders (beyond their targets when they
+        go the same way), or the planned altitude if that is farther; never
+        backing off during the advisory; within the band."""
+        s = self.s
+        manoeuvres: dict[int, _Manoeuvre] = {}
+        targets: dict[int, float] = {}
+        # climbers from the bottom of their stack up, descenders from the top down
+        order = sorted(g.members, key=lambda x: (senses[x] == 0,
+                                                 g.depth(x, g.below if senses[x] >= 0 else g.above)))
+        for x in order:
+            sense = senses[x]
+            prev = self.manoeuvres.get(x)
+            mates = frozenset(g.above.get(x, set()) | g.below.get(x, set()))
+            if prev is not None and (x not in alt or (prev.sense == sense and mates <= prev.intruders)):
+                man = prev if prev.sense == sense else _Manoeuvre(sense, prev.target, mates, prev.start_alt)
+            else:
+                own = alt[x]
+
+                def level(j: int) -> float | None:
+                    if senses.get(j) == sense and j in targets:
+                        return targets[j]
+                    return alt.get(j)
+
+                if sense > 0:
+                    known = [z for j in g.below.get(x, ()) if (z := level(j)) is not None]
+                    target = max(planned[x], max([own, *known]) + s.alim)
+                elif sense < 0:
+                    known = [z for j in g.above.get(x, ()) if (z := level(j)) is not None]
+                    target = min(planned[x], min([own, *known]) - s.alim)
+                else:
+                    target = prev.target if prev is not None and prev.sense == 0 else own
+                if prev is not None and prev.sense == sense:
+                    target = max(target, prev.target) if sense > 0 else min(target, prev.target)
+                target = float(min(max(target, s.min_altitude), s.max_altitude))
+                man = _Manoeuvre(sense, target, mates | (prev.intruders if prev else frozenset()), own)
+            manoeuvres[x] = man
+            targets[x] = man.target
+            urgent = min(mates, key=lambda j: self.pairs[(min(x, j), max(x, j))].tau)
+            tau = self.pairs[(min(x, urgent), max(x, urgent))].tau
+            out.advisories[x] = ResolutionAdvisory(x, man.sense, man.target, urgent, tau)
+        self.manoeuvres = manoeuvres
+
+
+class _Graph:
+    """Pairs in resolution as edges upper -> lower, with the longest chain
+    of conflicts above and below each aircraft."""
+
+    def __init__(self, oriented: list[tuple[tuple[int, int], int]]) -> None:
+        self.above: dict[int, set[int]] = {}
+        self.below: dict[int, set[int]] = {}
+        self.edges: list[tuple[int, int]] = []
+        for key, upper in oriented:
+            lower = key[0] if upper == key[1] else key[1]
+            self.edges.append((upper, lower))
+            self.below.setdefault(upper, set()).add(lower)
+            self.above.setdefault(lower, set()).add(upper)
+        self.members = sorted(set(self.above) | set(self.below))
+        self._memo: dict[tuple[int, int], int] = {}
+
+    def depth(self, x: int, side: dict[int, set[int]], seen: frozenset = frozenset()) -> int:
+        key = (x, id(side))
+        if key in self._memo:
+            return self._memo[key]
+        nxt = [j for j in side.get(x, ()) if j not in seen]   # a cycle (noise) is cut
+        d = 1 + max((self.depth(j, side, seen | {x}) for j in nxt), default=-1) if nxt else 0
+        self._memo[key] = d
+        return d

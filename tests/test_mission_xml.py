@@ -122,6 +122,17 @@ def test_minimal_defaults_and_colours():
     assert colour.startswith("#") and len(colour) == 7
 
 
+def test_every_tcas_threshold_is_read_from_the_file():
+    tcas = ('<tcas period="0.25" tau_ta="12" tau_ra="6" dmod="20" alim="12" max_age="2" '
+            'min_altitude="30" max_altitude="120" zthr="25" hmd="30" reversal_cycles="3" clear_cycles="4"/>')
+    text = MINIMAL.read_text().replace("  <waypoints>", f"  {tcas}\n  <waypoints>", 1)
+    m = parse_mission(text.encode(), "tcas.xml")
+    assert m.tcas == TcasSettings(period=0.25, tau_ta=12.0, tau_ra=6.0, dmod=20.0, alim=12.0,
+                                  max_age=2.0, min_altitude=30.0, max_altitude=120.0, zthr=25.0, hmd=30.0,
+                                  reversal_cycles=3, clear_cycles=4)
+    assert isinstance(m.tcas.reversal_cycles, int) and isinstance(m.tcas.clear_cycles, int)
+
+
 def test_sections_in_any_order_and_optional_attributes():
     text = MINIMAL.read_text()
     head, rest = text.split("  <waypoints>", 1)
@@ -164,6 +175,10 @@ BROKEN_EXPECTED: dict[str, list[tuple[int, str]]] = {
     "degenerate_rectangle.xml": [(16, "degenerate rectangle (320 m x 0 m)")],
     "bad_latitude.xml": [(3, "lat=143.5 must be within -90..90")],
     "tcas_order.xml": [(3, "tau_ra=8 must not exceed tau_ta=4")],
+    "tcas_thresholds.xml": [(3, "zthr=10 must not be below alim=15"),
+                            (3, "hmd=5 must not be below dmod=10"),
+                            (3, "reversal_cycles=2.5 must be a whole number >= 1"),
+                            (3, "clear_cycles=0 must be a whole number >= 1")],
     "many_problems.xml": [
         (7, "'inf' is not a valid value of the atomic type 'xs:double'"),
         (12, "'fast' is not a valid value of the atomic type 'xs:double'"),

@@ -1,8 +1,19 @@
-"""The TCAS core: detection, complementary senses, release (no sockets)."""
+"""The TCAS core: detection, complementary senses, release (no sockets).
+
+Besides single cycles, a small closed loop flies point aircraft that obey
+their advisories (as the autopilots do, at a bounded vertical rate) so the
+properties the issue asks for are checked over whole encounters: no loss of
+separation, never both climbing or both descending, no reversal, one
+resolution per encounter, back to the planned altitude afterwards."""
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, field
+
+from hypothesis import given, settings, strategies as st
+
 from planner.mission.model import TcasSettings
-from planner.tcas import Tcas, Track
+from planner.tcas import Tcas, Threat, Track
 
 S = TcasSettings()
 
@@ -11,14 +22,19 @@ def track(sysid, x, y, z, vx=0.0, vy=0.0, vz=0.0, age=0.1, planned=80.0):
     return Track(sysid, (x, y, z), (vx, vy, vz), age, planned)
 
 
-def head_on(range_m: float, dz: float = 0.0, ids=(1, 2)):
+def head_on(range_m: float, dz: float = 0.0, ids=(1, 2), z: float = 80.0):
     a, b = ids
-    return [track(a, -range_m / 2, 0, 80, vx=15), track(b, range_m / 2, 0, 80 + dz, vx=-15)]
+    return [track(a, -range_m / 2, 0, z, vx=15), track(b, range_m / 2, 0, z + dz, vx=-15)]
 
 
+def senses(decision) -> dict[int, int]:
+    return {k: v.sense for k, v in decision.advisories.items()}
+
+
+# -- single cycles ------------------------------------------------------------------
 def test_far_apart_no_advisory():
     d = Tcas(S).step(0.0, head_on(1000))   # tau 33 s
-    assert d.advisories == {} and d.new_ra == []
+    assert d.advisories == {} and d.new_ra == [] and d.new_ta == []
 
 
 def test_head_on_co_altitude_gives_complementary_senses_lower_sysid_descends():
@@ -29,24 +45,60 @@ def test_head_on_co_altitude_gives_complementary_senses_lower_sysid_descends():
     assert d.advisories[1].target_altitude <= 80 - S.alim
 
 
+def test_tie_break_is_by_sysid_not_by_order_of_the_tracks():
+    d = Tcas(S).step(0.0, list(reversed(head_on(120, ids=(7, 3)))))
+    assert senses(d) == {3: -1, 7: +1}
+
+
 def test_higher_aircraft_climbs():
     d = Tcas(S).step(0.0, head_on(120, dz=-10.0, ids=(1, 2)))   # 2 is 10 m lower than 1
-    assert d.advisories[1].sense == +1 and d.advisories[2].sense == -1
+    assert senses(d) == {1: +1, 2: -1}
+    d = Tcas(S).step(0.0, head_on(120, dz=+2.0, ids=(1, 2)))    # 2 higher by 2 m: 2 climbs
+    assert senses(d) == {1: -1, 2: +1}
 
 
-def test_traffic_advisory_before_resolution():
-    d = Tcas(S).step(0.0, head_on(240))   # tau about 8 s: TA only
-    assert d.new_ta and not d.advisories
+def test_traffic_advisory_before_resolution_then_resolution():
+    t = Tcas(S)
+    d = t.step(0.0, head_on(240))   # tau about 8 s: TA only
+    assert d.new_ta == [(1, 2, d.new_ta[0][2])] and not d.advisories
+    assert t.pairs[(1, 2)].threat is Threat.TA
+    d = t.step(0.5, head_on(120))
+    assert d.new_ra and set(d.advisories) == {1, 2} and t.pairs[(1, 2)].threat is Threat.RA
 
 
-def test_diverging_pair_gets_no_advisory_and_ra_clears_when_diverging():
+def test_modified_tau_alerts_a_slow_closure_that_plain_tau_would_not():
+    # 12 m apart closing at 1 m/s: range/rate = 12 s (> tau_ra), but the
+    # modified tau (r^2 - DMOD^2) / (r rdot) = 3.7 s is within tau_ra.
+    tr = [track(1, 0, 0, 80, vx=0.5), track(2, 12, 0, 80, vx=-0.5)]
+    d = Tcas(S).step(0.0, tr)
+    assert 12.0 / 1.0 > S.tau_ra
+    assert set(d.advisories) == {1, 2}
+    assert math.isclose(d.new_ra[0][2], (144 - S.dmod ** 2) / 12.0)
+
+
+def test_vertical_threshold_and_time_to_co_altitude():
+    # Head-on 40 m apart vertically: no alert (beyond zthr) ...
+    assert Tcas(S).step(0.0, head_on(120, dz=40)).advisories == {}
+    # ... unless one descends onto the other's altitude within tau_ra.
+    tr = head_on(120, dz=40)
+    tr[1] = track(2, 60, 0, 120, vx=-15, vz=-10)     # co-altitude in 4 s
+    assert set(Tcas(S).step(0.0, tr).advisories) == {1, 2}
+    # a tighter zthr in the mission file moves the threshold
+    assert Tcas(TcasSettings(zthr=20)).step(0.0, head_on(120, dz=25)).advisories == {}
+    assert Tcas(S).step(0.0, head_on(120, dz=25)).advisories != {}
+
+
+def test_diverging_pair_gets_no_advisory_and_ra_clears_after_the_hysteresis():
     t = Tcas(S)
     t.step(0.0, head_on(120))
     assert t.in_resolution(1)
     apart = [track(1, 60, 0, 70, vx=15), track(2, -60, 0, 95, vx=-15)]   # passed each other
     d = t.step(0.5, apart)
+    assert senses(d) == {1: -1, 2: +1} and d.returning == []   # one cycle is not enough
+    d = t.step(1.0, apart)
     assert d.advisories == {} and sorted(d.returning) == [1, 2] and d.cleared == [(1, 2)]
     assert not t.in_resolution(1)
+    assert Tcas(S).step(0.0, apart).advisories == {}
 
 
 def test_no_sense_reversal_while_resolving():
@@ -55,29 +107,243 @@ def test_no_sense_reversal_while_resolving():
     # Next cycle the descender is momentarily higher (noise): senses must hold.
     flipped = [track(1, -50, 0, 84, vx=15), track(2, 50, 0, 82, vx=-15)]
     second = t.step(0.5, flipped)
-    assert {k: v.sense for k, v in second.advisories.items()} == {
-        k: v.sense for k, v in first.advisories.items()}
+    assert senses(second) == senses(first)
+    assert [a.target_altitude for a in second.advisories.values()] == [
+        a.target_altitude for a in first.advisories.values()]
 
 
 def test_one_aircraft_against_two_never_both_same_sense_per_pair():
     # 2 sits between 1 (west) and 3 (east), all co-altitude, both closing on it.
     tr = [track(1, -70, 0, 80, vx=15), track(2, 0, 0, 80), track(3, 70, 0, 80, vx=-15)]
     d = Tcas(S).step(0.0, tr)
-    senses = {k: v.sense for k, v in d.advisories.items()}
-    assert set(senses) == {1, 2, 3}
+    sn = senses(d)
+    assert set(sn) == {1, 2, 3}
     for a, b in ((1, 2), (2, 3), (1, 3)):   # never both climbing or both descending
-        assert senses[a] * senses[b] <= 0 and (senses[a], senses[b]) != (0, 0)
+        assert sn[a] * sn[b] <= 0 and (sn[a], sn[b]) != (0, 0)
 
 
-def test_stale_tracks_are_not_trusted():
+def test_stacked_three_the_middle_one_holds():
+    # Three head-on at 70, 80, 90 m: top climbs, bottom descends, middle holds.
+    tr = [track(1, -50, 0, 70, vx=15), track(2, 50, 0, 80, vx=-15), track(3, -50, 5, 90, vx=15)]
+    tr.append(track(4, 50, 5, 80.2, vx=-15))
+    d = Tcas(S).step(0.0, tr[:3])
+    assert senses(d) == {1: -1, 2: 0, 3: +1}
+    assert d.advisories[2].target_altitude == 80.0
+
+
+def test_a_new_threat_above_a_climber_makes_it_hold_not_reverse():
+    t = Tcas(S)
+    t.step(0.0, [track(1, -60, 0, 80, vx=15), track(2, 60, 0, 70, vx=-15)])
+    assert senses(t.step(0.5, [track(1, -52, 0, 81, vx=15), track(2, 52, 0, 69, vx=-15)])) == {1: +1, 2: -1}
+    # a third aircraft arrives above 1, closing fast
+    d = t.step(1.0, [track(1, -45, 0, 82, vx=15), track(2, 45, 0, 68, vx=-15),
+                     track(3, 0, 45, 90, vy=-15)])   # meets 1 (and 2) in 3 s
+    assert senses(d) == {1: 0, 2: -1, 3: +1}
+
+
+def test_stale_tracks_are_not_trusted_and_are_reported():
     tr = head_on(120)
     tr[1] = Track(2, tr[1].position, tr[1].velocity, S.max_age + 1, 80.0)
     d = Tcas(S).step(0.0, tr)
     assert d.stale == [2] and d.advisories == {}
 
 
+def test_an_intruder_going_stale_during_resolution_keeps_the_advisory_then_drops_it():
+    t = Tcas(S)
+    t.step(0.0, head_on(120))
+    one = head_on(100)
+    silent = Track(2, one[1].position, one[1].velocity, S.max_age * 2, 80.0)
+    d = t.step(0.5, [one[0], silent])
+    assert d.stale == [2] and senses(d) == {1: -1, 2: +1}    # still out there: keep clear
+    gone = Track(2, one[1].position, one[1].velocity, S.max_age * 3 + 0.1, 80.0)
+    d = t.step(1.0, [one[0], gone])
+    assert d.cleared == [(1, 2)] and d.returning == [1, 2] and d.advisories == {}
+
+
 def test_targets_respect_floor_and_ceiling():
     low = TcasSettings(min_altitude=70.0, max_altitude=90.0)
     d = Tcas(low).step(0.0, head_on(120))
-    assert d.advisories[1].target_altitude >= 70.0
-    assert d.advisories[2].target_altitude <= 90.0
+    assert 70.0 <= d.advisories[1].target_altitude and d.advisories[2].target_altitude <= 90.0
+
+
+def test_at_the_ceiling_the_higher_holds_and_the_lower_takes_the_manoeuvre():
+    band = TcasSettings(min_altitude=20.0, max_altitude=100.0)
+    d = Tcas(band).step(0.0, head_on(120, dz=-5, z=100))   # 1 at the ceiling, 2 five metres below
+    assert senses(d) == {1: 0, 2: -1}
+    assert d.advisories[2].target_altitude <= 95 - band.alim
+
+
+def test_at_the_floor_the_lower_holds_and_the_higher_climbs():
+    band = TcasSettings(min_altitude=20.0, max_altitude=150.0)
+    d = Tcas(band).step(0.0, head_on(120, z=21))   # co-altitude just above the floor
+    assert senses(d) == {1: 0, 2: +1}
+    assert d.advisories[2].target_altitude >= 21 + band.alim
+
+
+def test_reversal_when_the_intruder_keeps_going_the_wrong_way():
+    t = Tcas(S)
+    d = t.step(0.0, head_on(150, dz=-4))   # 1 higher: 1 climbs, 2 descends
+    assert senses(d) == {1: +1, 2: -1}
+    # 2 does not comply: it climbs at 4 m/s toward 1, which climbs at 1 m/s
+    reversed_at = None
+    for k in range(1, 10):
+        x = 75 - 15 * 0.5 * k
+        tr = [track(1, -x, 0, 80 + 0.5 * k, vx=15, vz=1.0), track(2, x, 0, 76 + 2 * k, vx=-15, vz=4.0)]
+        d = t.step(0.5 * k, tr)
+        if d.reversals:
+            reversed_at = k
+            break
+        assert senses(d) == {1: +1, 2: -1}
+    assert reversed_at == S.reversal_cycles
+    assert d.reversals == [(1, 2)] and d.noncompliant and d.noncompliant[0][0] == 2
+    assert senses(d) == {1: -1, 2: +1}
+    # one reversal only: 2 now complies; nothing flips back
+    k = reversed_at + 1
+    d = t.step(0.5 * k, [track(1, -10, 0, 82, vx=15, vz=-2), track(2, 10, 0, 86, vx=-15, vz=3)])
+    assert senses(d) == {1: -1, 2: +1} and not d.reversals
+
+
+def test_an_aircraft_that_does_not_move_is_reported_but_not_reversed():
+    t = Tcas(S)
+    t.step(0.0, head_on(150))
+    reports = []
+    for k in range(1, 6):
+        x = 75 - 7.5 * k
+        d = t.step(0.5 * k, [track(1, -x, 0, 80 - 1.5 * k, vx=15, vz=-3), track(2, x, 0, 80, vx=-15)])
+        reports += d.noncompliant
+        assert not d.reversals
+    assert [sid for sid, _ in reports] == [2] and "has not climbed" in reports[0][1]
+
+
+# -- closed loop ----------------------------------------------------------------------
+@dataclass
+class Flyer:
+    sysid: int
+    x: float
+    y: float
+    z: float
+    vx: float
+    vy: float
+    planned: float
+    vrate: float = 0.0          # its own climb/descent toward `planned`, m/s
+    comply: bool = True
+    target: float | None = None
+    vz: float = 0.0
+    log: list = field(default_factory=list)
+
+
+AVOID_RATE = 5.0     # m/s: ArduPlane TECS_CLMB_MAX and TECS_SINK_MAX defaults (the SITL too)
+
+
+def fly(flyers: list[Flyer], seconds: float, settings: TcasSettings = S, dt: float = 0.1,
+        avoid: bool = True):
+    """Step the point aircraft and the TCAS every `period`; returns the
+    losses of separation (time, a, b) and, per cycle, the decision with the
+    pairs then in resolution."""
+    tcas = Tcas(settings)
+    decisions = []
+    losses = []
+    every = round(settings.period / dt)
+    for step in range(int(seconds / dt)):
+        now = step * dt
+        if avoid and step % every == 0:
+            tracks = [Track(f.sysid, (f.x, f.y, f.z), (f.vx, f.vy, f.vz), 0.1, f.planned) for f in flyers]
+            d = tcas.step(now, tracks)
+            decisions.append((d, [(p.upper, k[0] + k[1] - p.upper) for k, p in tcas.pairs.items()
+                                  if p.threat is Threat.RA]))
+            for f in flyers:
+                if f.sysid in d.advisories and f.comply:
+                    f.target = d.advisories[f.sysid].target_altitude
+                elif f.sysid in d.returning:
+                    f.target = None
+        for f in flyers:
+            goal, rate = (f.target, AVOID_RATE) if f.target is not None else (f.planned, max(f.vrate, 1.0))
+            f.vz = max(-rate, min(rate, (goal - f.z) / dt))
+            f.x, f.y, f.z = f.x + f.vx * dt, f.y + f.vy * dt, f.z + f.vz * dt
+        for i, a in enumerate(flyers):
+            for b in flyers[i + 1:]:
+                if math.hypot(a.x - b.x, a.y - b.y) < settings.dmod and abs(a.z - b.z) < settings.alim:
+                    losses.append((now, a.sysid, b.sysid))
+    return losses, decisions
+
+
+def encounter(angle_deg, speed_a, speed_b, miss, dz0, climb_b, t_cpa=20.0):
+    """Two aircraft whose straight paths meet `miss` m apart after t_cpa s;
+    b starts dz0 above a's 80 m and climbs (or descends) at climb_b to its
+    planned altitude 80 - dz0 (through a's level) when climb_b is not 0."""
+    th = math.radians(angle_deg)
+    va = (speed_a, 0.0)
+    vb = (speed_b * math.cos(th), speed_b * math.sin(th))
+    a = Flyer(1, -va[0] * t_cpa, -va[1] * t_cpa, 80.0, *va, planned=80.0)
+    nx, ny = -math.sin(th), math.cos(th)
+    b_planned = 80.0 + dz0 if climb_b == 0 else 80.0 - dz0
+    b = Flyer(2, -vb[0] * t_cpa + nx * miss, -vb[1] * t_cpa + ny * miss, 80.0 + dz0, *vb,
+              planned=b_planned, vrate=abs(climb_b))
+    return a, b
+
+
+def check_properties(flyers, losses, decisions, two: bool, stacks: bool = False):
+    """The issue's rules over a whole run (decisions from `fly`)."""
+    if two:
+        assert losses == [], f"separation lost: {losses[:3]}"
+    last: dict[int, int] = {}
+    episodes: dict[tuple[int, int], int] = {}
+    for d, ra_pairs in decisions:
+        sn = senses(d)
+        for up, low in ra_pairs:
+            # the upper of every pair moves up relative to the lower: complementary
+            # (never both climbing or descending, never both level) or, in stacks
+            # of four or more, the same way to targets at least ALIM apart
+            assert sn[up] >= sn[low] and (sn[up], sn[low]) != (0, 0), (up, low, sn)
+            if sn[up] == sn[low]:
+                assert stacks, (up, low, sn)
+                gap = d.advisories[up].target_altitude - d.advisories[low].target_altitude
+                assert gap >= S.alim - 1e-6 or d.no_room, (up, low, gap)
+        for x, s_ in sn.items():
+            if x in last:
+                assert s_ * last[x] >= 0, f"sysid {x} reversed {last[x]} -> {s_}"
+            last[x] = s_
+        for x in d.returning:
+            last.pop(x, None)
+        for a, b, _ in d.new_ra:
+            episodes[(a, b)] = episodes.get((a, b), 0) + 1
+        assert not d.reversals
+    assert all(n == 1 for n in episodes.values()), episodes
+    assert decisions[-1][0].advisories == {}
+    for f in flyers:
+        assert abs(f.z - f.planned) < 0.5, f"sysid {f.sysid} at {f.z:.1f}, planned {f.planned}"
+
+
+@settings(max_examples=60, deadline=None)
+@given(angle=st.floats(0, 180), speed_a=st.floats(8, 22), speed_b=st.floats(8, 22),
+       miss=st.floats(0, 8), dz0=st.floats(-12, 12), climb=st.sampled_from([0.0, 0.0, 1.5, -1.5]))
+def test_two_aircraft_encounters_are_resolved_without_loss_reversal_or_oscillation(
+        angle, speed_a, speed_b, miss, dz0, climb):
+    a, b = encounter(angle, speed_a, speed_b, miss, dz0, climb)
+    if math.hypot(a.vx - b.vx, a.vy - b.vy) < 3.0:
+        return   # barely closing (overtaking at equal speed): no encounter in 20 s
+    losses, decisions = fly([a, b], 80.0)
+    check_properties([a, b], losses, decisions, two=True)
+    assert any(d.new_ra for d, _ in decisions) or abs(dz0) >= S.alim or miss >= S.dmod
+
+
+def test_the_closed_loop_encounter_is_real_without_tcas():
+    a, b = encounter(180, 15, 15, 0.0, 0.0, 0.0)
+    assert fly([a, b], 40.0, avoid=False)[0]
+    a, b = encounter(180, 15, 15, 0.0, 0.0, 0.0)
+    assert fly([a, b], 40.0)[0] == []
+
+
+@settings(max_examples=30, deadline=None)
+@given(n=st.integers(3, 5), radius=st.floats(200, 400), alts=st.lists(st.floats(70, 90), min_size=5, max_size=5),
+       speeds=st.lists(st.floats(10, 20), min_size=5, max_size=5), spin=st.floats(0, 360))
+def test_converging_fleets_keep_complementary_senses_and_return(n, radius, alts, speeds, spin):
+    flyers = []
+    for k in range(n):
+        th = math.radians(spin + 360 * k / n)
+        sp = speeds[k]
+        t = radius / sp   # all reach the centre at different times but close to each other
+        x, y = -math.cos(th) * sp * t, -math.sin(th) * sp * t
+        flyers.append(Flyer(k + 1, x, y, alts[k], math.cos(th) * sp, math.sin(th) * sp, planned=alts[k]))
+    losses, decisions = fly(flyers, 2 * radius / 10 + 40)
+    check_properties(flyers, losses, decisions, two=False, stacks=n > 3)

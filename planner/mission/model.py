@@ -249,7 +249,13 @@ class TcasSettings:
     Defaults are Paparazzi's TCAS module: checked every 0.5 s, traffic
     advisory at 10 s to closest approach, resolution at 5 s, 10 m horizontal
     and 15 m vertical protection, positions older than 1.5 s ignored. The
-    altitude band bounds the climb/descend manoeuvre (relative to home).
+    altitude band bounds the climb/descend manoeuvre (relative to home): the
+    minimum safe height and the geofence ceiling. ``zthr`` is the vertical
+    threshold of the alerts (Paparazzi's 2 x ALIM); ``hmd`` the horizontal
+    miss distance filter of TCAS II (no resolution for a pair whose straight
+    paths pass farther apart than that); an aircraft moving against
+    its advisory for ``reversal_cycles`` cycles makes the pair reverse; an
+    advisory ends after ``clear_cycles`` cycles of divergence (hysteresis).
     """
 
     period: float = 0.5
@@ -260,6 +266,10 @@ class TcasSettings:
     max_age: float = 1.5
     min_altitude: float = 20.0
     max_altitude: float = 150.0
+    zthr: float = 30.0
+    hmd: float = 20.0
+    reversal_cycles: int = 4
+    clear_cycles: int = 2
 
 
 @dataclass(frozen=True)

@@ -361,11 +361,24 @@ class _Builder:
         if el is None:
             return base
         names = ("period", "tau_ta", "tau_ra", "dmod", "alim", "max_age",
-                 "min_altitude", "max_altitude")
+                 "min_altitude", "max_altitude", "zthr", "hmd", "reversal_cycles", "clear_cycles")
         values = {k: self._num(el, k, getattr(base, k)) for k in names}
-        for key in ("period", "tau_ta", "tau_ra", "alim", "max_age"):
+        for key in ("period", "tau_ta", "tau_ra", "alim", "max_age", "zthr"):
             v = values[key]
             self._check(el, key, v, v is not None and v > 0, "> 0")
+        for key in ("reversal_cycles", "clear_cycles"):
+            v = values[key]
+            self._check(el, key, v, v is not None and v >= 1 and v == int(v), "a whole number >= 1")
+            if v is not None:
+                values[key] = int(v)
+        z, alim = values["zthr"], values["alim"]
+        if z is not None and alim is not None and z < alim:
+            self._add(el, f"<tcas>: zthr={z:g} must not be below alim={alim:g} "
+                          "(the alert must come before separation is lost)")
+        hmd, dmod = values["hmd"], values["dmod"]
+        if hmd is not None and dmod is not None and hmd < dmod:
+            self._add(el, f"<tcas>: hmd={hmd:g} must not be below dmod={dmod:g} "
+                          "(a pair that will pass within dmod must be resolved)")
         v = values["dmod"]
         self._check(el, "dmod", v, v is not None and v >= 0, ">= 0")
         ta, ra = values["tau_ta"], values["tau_ra"]
