@@ -121,7 +121,7 @@ class Tcas:
         s = self.s
         n = len(p)
         if n <= DENSE_MAX:
-            i, j = np.triu_indices(n, k=1)
+            i, j = _all_pairs(n)
         else:
             from scipy.spatial import cKDTree
             # A pair with tau_mod < tau_ta is closer than dmod + tau_ta x its
@@ -129,9 +129,11 @@ class Tcas:
             speed = float(np.max(np.hypot(v[:, 0], v[:, 1]))) if n else 0.0
             reach = s.dmod + s.tau_ta * 2.0 * speed + 1.0
             ij = cKDTree(p[:, :2]).query_pairs(reach, output_type="ndarray")
+            ij = ij.reshape(-1, 2)
+            code = np.minimum(ij[:, 0], ij[:, 1]) * n + np.maximum(ij[:, 0], ij[:, 1])
             if extra:
-                ij = np.unique(np.vstack([ij.reshape(-1, 2), np.array(extra)]), axis=0)
-            i, j = np.minimum(ij[:, 0], ij[:, 1]), np.maximum(ij[:, 0], ij[:, 1])
+                code = np.union1d(code, np.array([a * n + b for a, b in extra]))
+            i, j = np.divmod(code, n)
         d = p[j] - p[i]
         dv = v[i] - v[j]
         r2 = d[:, 0] ** 2 + d[:, 1] ** 2                     # horizontal range squared
@@ -183,10 +185,9 @@ class Tcas:
         if len(fresh) >= 2:
             m = self._screen(p, v, tracked)
             watched = np.zeros(len(m.i), dtype=bool)
-            if self.pairs:
-                known = {(index[a], index[b]) for a, b in self.pairs if a in index and b in index}
-                watched = np.fromiter(((a, b) in known for a, b in zip(m.i.tolist(), m.j.tolist())),
-                                      dtype=bool, count=len(m.i))
+            if tracked:
+                n = len(fresh)
+                watched = np.isin(m.i * n + m.j, np.array([a * n + b for a, b in tracked]))
             for k in np.flatnonzero(m.ra | m.ta | watched).tolist():
                 key = (ids[m.i[k]], ids[m.j[k]])
                 old = self.pairs.get(key)
@@ -370,6 +371,17 @@ class Tcas:
             tau = self.pairs[(min(x, urgent), max(x, urgent))].tau
             out.advisories[x] = ResolutionAdvisory(x, man.sense, man.target, urgent, tau)
         self.manoeuvres = manoeuvres
+
+
+_PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _all_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Index arrays of every pair i < j (cached: the fleet size rarely changes)."""
+    if n not in _PAIRS:
+        _PAIRS.clear()
+        _PAIRS[n] = np.triu_indices(n, k=1)
+    return _PAIRS[n]
 
 
 class _Graph:

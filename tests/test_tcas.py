@@ -347,3 +347,26 @@ def test_converging_fleets_keep_complementary_senses_and_return(n, radius, alts,
         flyers.append(Flyer(k + 1, x, y, alts[k], math.cos(th) * sp, math.sin(th) * sp, planned=alts[k]))
     losses, decisions = fly(flyers, 2 * radius / 10 + 40)
     check_properties(flyers, losses, decisions, two=False, stacks=n > 3)
+
+
+def test_large_fleet_screening_by_kd_tree_finds_the_same_conflicts_as_all_pairs(monkeypatch):
+    import numpy as np
+
+    import planner.tcas as core
+    rng = np.random.default_rng(3)
+    n = 300
+    pos = np.column_stack([rng.uniform(0, 2500, n), rng.uniform(0, 2500, n), rng.uniform(60, 100, n)])
+    hd = rng.uniform(0, 2 * np.pi, n)
+    vel = np.column_stack([15 * np.sin(hd), 15 * np.cos(hd), np.zeros(n)])
+    runs = []
+    for dense_max in (10 ** 6, 10):
+        monkeypatch.setattr(core, "DENSE_MAX", dense_max)
+        t, p, seen = Tcas(S), pos.copy(), []
+        for k in range(12):
+            d = t.step(0.5 * k, [Track(i + 1, tuple(p[i]), tuple(vel[i]), 0.1, 80.0) for i in range(n)])
+            seen.append((sorted((x, a.sense, a.target_altitude) for x, a in d.advisories.items()),
+                         sorted(d.new_ta)))
+            p = p + vel * 0.5
+        runs.append(seen)
+    assert runs[0] == runs[1]
+    assert sum(len(a) for a, _ in runs[0]) > 0   # the sky is crowded enough to resolve something
