@@ -250,7 +250,8 @@ class Tcas:
         """Count the cycles each member of a resolving pair moves against its
         advisory; after `reversal_cycles` of it, with the pair's vertical gap
         closing, the pair reverses once (the non-complier goes its own way,
-        the other the opposite). Also says who has not moved its way at all."""
+        the other the opposite). Also says who, after as many cycles, has
+        neither moved its way nor is moving its way now."""
         s = self.s
         for key, pair in pairs.items():
             if pair.threat is not Threat.RA or key[0] not in alt or key[1] not in alt:
@@ -282,7 +283,7 @@ class Tcas:
             man.cycles += 1
             moved = (alt[me] - man.start_alt) * man.sense
             if (man.cycles >= s.reversal_cycles and moved < PROGRESS
-                    and abs(man.target - alt[me]) > 1.0):
+                    and man.sense * vz[me] <= 0 and abs(man.target - alt[me]) > 1.0):
                 man.reported = True
                 out.noncompliant.append((me, f"has not {'climbed' if man.sense > 0 else 'descended'} "
                                              f"after {man.cycles} checks ({moved:+.1f} m)"))
@@ -371,6 +372,17 @@ class Tcas:
             tau = self.pairs[(min(x, urgent), max(x, urgent))].tau
             out.advisories[x] = ResolutionAdvisory(x, man.sense, man.target, urgent, tau)
         self.manoeuvres = manoeuvres
+
+
+def closest_approach(a: Track, b: Track) -> tuple[float, float, float]:
+    """(time s, horizontal m, vertical m) of the closest horizontal approach
+    if both keep their velocities (now if they are already opening)."""
+    d = np.subtract(b.position, a.position)
+    w = np.subtract(b.velocity, a.velocity)
+    w2 = float(w[0] ** 2 + w[1] ** 2)
+    t = max(0.0, -float(d[0] * w[0] + d[1] * w[1]) / w2) if w2 > 1e-9 else 0.0
+    at = d + w * t
+    return t, float(np.hypot(at[0], at[1])), float(abs(at[2]))
 
 
 _PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}

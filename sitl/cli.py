@@ -79,6 +79,16 @@ def _wind(s: str | None) -> tuple[float, float]:
     return (speed, dirn % 360.0)
 
 
+def _place(s: str) -> tuple[float, float, float]:
+    try:
+        x, y, heading = (float(v) for v in s.split(","))
+    except ValueError:
+        raise ValueError(f"--place must be X,Y,HEADING (m, m, degrees), got {s!r}") from None
+    if not all(np.isfinite((x, y, heading))):
+        raise ValueError(f"--place must be finite numbers, got {s!r}")
+    return (x, y, float(np.radians(heading % 360.0)))
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = _Parser(prog="sitl", description="N simulated ArduPilot-like vehicles speaking MAVLink 2 over UDP")
     ap.add_argument("--home", default="43.5645,1.4790,150", help="LAT,LON,ALT (AMSL m) of the fleet origin")
@@ -93,6 +103,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--bind", default="127.0.0.1", help="local address of the vehicle sockets")
     ap.add_argument("--seed", type=int, default=0, help="random seed (initial heading jitter)")
     ap.add_argument("--spacing", type=float, default=5.0, help="metres east between parked vehicles")
+    ap.add_argument("--place", action="append", default=[], metavar="X,Y,HEADING",
+                    help="where the next vehicle is parked: metres east, north of --home and heading "
+                         "in degrees (repeat, in vehicle order; the rest stand in a row)")
     ap.add_argument("--autopilot", choices=AUTOPILOTS, default="ardupilot",
                     help="what every vehicle presents itself as (per vehicle: --vehicle multirotor:px4)")
     ap.add_argument("--fault", action="append", default=[], help="TIME:SYSID:battery|battery-clear|link[:S]|link-clear")
@@ -122,6 +135,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         ns.vehicles = [k if ":" in k else f"{k}:{ns.autopilot}" for k in ns.vehicles]
         ns.vehicles = [k.removesuffix(":ardupilot") for k in ns.vehicles]
         ns.wind_t = _wind(ns.wind)
+        ns.places = [_place(p) for p in ns.place]
+        if len(ns.places) > len(ns.vehicles):
+            raise ValueError(f"{len(ns.places)} --place for {len(ns.vehicles)} vehicles")
     except ValueError as e:
         ap.error(str(e))
     return ns
@@ -130,7 +146,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 async def _amain(ns: argparse.Namespace) -> int:
     clock = SimClock(ns.speedup)
     geo = Geo(*ns.home_t)
-    fleet = Fleet(geo, ns.vehicles, ns.sysid_base, ns.spacing, clock.unix_usec)
+    fleet = Fleet(geo, ns.vehicles, ns.sysid_base, ns.spacing, clock.unix_usec, ns.places)
     rng = np.random.default_rng(ns.seed)
     if ns.seed:
         fleet.fw = type(fleet.fw)(**{**fleet.fw.__dict__,
@@ -170,6 +186,9 @@ async def _amain(ns: argparse.Namespace) -> int:
               + (f" autopilot={fam}" if fam != "ardupilot" else ""), flush=True)
     try:
         await run(fleet, links, clock, stop)
+        for v in fleet.vehicles:
+            if v.traffic_heard():
+                print(f"sitl: sysid={v.sysid} heard {v.traffic_heard()}", flush=True)
     finally:
         for lst in links.values():
             for ln in lst:

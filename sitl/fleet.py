@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,15 +35,24 @@ class Fault:
 
 class Fleet:
     def __init__(self, geo: Geo, kinds: list[str], sysid_base: int = 1, spacing: float = 5.0,
-                 unix_usec=lambda t: int(t * 1e6)) -> None:
+                 unix_usec=lambda t: int(t * 1e6),
+                 places: list[tuple[float, float, float]] | None = None) -> None:
+        """`places`: per vehicle (x east, y north, heading rad) where it is
+        parked, like a per-instance home in ArduPilot's SITL; by default a
+        row `spacing` metres apart, facing north."""
         self.geo = geo
         self.t = 0.0
-        self.vehicles: list[Vehicle] = [make_vehicle(sysid_base + i, k, geo, (i * spacing, 0.0), unix_usec)
+        spots = list(places or []) + [(i * spacing, 0.0, 0.0) for i in range(len(places or []), len(kinds))]
+        self.vehicles: list[Vehicle] = [make_vehicle(sysid_base + i, k, geo, spots[i][:2], unix_usec)
                                         for i, k in enumerate(kinds)]   # kind may end in ":px4"
+        for v, spot in zip(self.vehicles, spots):
+            v.ap.kin = replace(v.ap.kin, heading=float(spot[2]))
         self.planes = [v for v in self.vehicles if v.is_plane]
         self.copters = [v for v in self.vehicles if not v.is_plane]
-        self.fw = fw.FWState.on_ground([v.ap.kin.x for v in self.planes], [v.ap.kin.y for v in self.planes])
-        self.mr = mr.MRState.on_ground([v.ap.kin.x for v in self.copters], [v.ap.kin.y for v in self.copters])
+        self.fw = fw.FWState.on_ground([v.ap.kin.x for v in self.planes], [v.ap.kin.y for v in self.planes],
+                                       [v.ap.kin.heading for v in self.planes])
+        self.mr = mr.MRState.on_ground([v.ap.kin.x for v in self.copters], [v.ap.kin.y for v in self.copters],
+                                       [v.ap.kin.heading for v in self.copters])
         self._pver: tuple = ()
         self.faults: list[Fault] = []
         self._batt_dt = 0.0

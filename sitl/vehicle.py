@@ -46,6 +46,13 @@ class Vehicle:
         self.link_down_since = 0.0
         self.link_until: float | None = None
         self._pending_link: tuple[float, float | None] | None = None
+        # Traffic a GCS relays (ADSB_VEHICLE, by ICAO address) and conflicts it
+        # reports (COLLISION, by the other's id): kept, the last of each, and
+        # counted, never answered (ArduPilot's AP_ADSB stores them silently).
+        self.traffic: dict[int, tuple[float, object]] = {}
+        self.collisions: dict[int, tuple[float, object]] = {}
+        self.heard = {"ADSB_VEHICLE": 0, "COLLISION": 0}
+        self.worst_threat = 0
 
     # ------------------------------------------------------------------ state views
     @property
@@ -106,10 +113,27 @@ class Vehicle:
         comp = getattr(m, "target_component", 1)
         return m.target_system in (self.sysid, 0) and comp in (0, 1)
 
+    def traffic_heard(self) -> str:
+        """One line on the traffic received, for the log at exit ('' if none)."""
+        if not any(self.heard.values()):
+            return ""
+        icao = ",".join(f"0x{a:06x}" for a in sorted(self.traffic))
+        ids = ",".join(str(i) for i in sorted(self.collisions))
+        return (f"adsb_vehicle={self.heard['ADSB_VEHICLE']} icao={icao or '-'} "
+                f"collision={self.heard['COLLISION']} collision_ids={ids or '-'} "
+                f"worst_threat={self.worst_threat}")
+
     def _handle_misc(self, m, now: float) -> list:
         t = m.get_type()
         ap = self.ap
-        if t == "SET_MODE" and m.target_system == self.sysid:
+        if t == "ADSB_VEHICLE":
+            self.traffic[int(m.ICAO_address)] = (now, m)
+            self.heard[t] += 1
+        elif t == "COLLISION":
+            self.collisions[int(m.id)] = (now, m)
+            self.heard[t] += 1
+            self.worst_threat = max(self.worst_threat, int(m.threat_level))
+        elif t == "SET_MODE" and m.target_system == self.sysid:
             ap.set_mode(int(m.custom_mode))
         elif t == "MISSION_SET_CURRENT" and self._for_us(m):
             if not ap.set_current(int(m.seq)):

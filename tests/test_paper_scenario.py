@@ -217,3 +217,27 @@ def test_tcas_one_climbs_one_descends_over_mavlink_then_both_return(paper_run):
         assert during and max(sign * vz for vz in during) > 0.5, (
             f"sysid {sysid} never reported {'climbing' if sign > 0 else 'descending'}: {during}")
     assert any(e["kind"] == "tcas" for e in summary["timeline"])
+
+
+def test_tcas_keeps_its_period_while_the_planner_allocates_and_uploads(paper_run):
+    """The TCAS cycles sit on a fixed grid of mission time: over the whole run
+    their mean period is the file's, and around the allocation and the
+    takeover (plans computed, missions uploaded, modes set) no cycle is
+    lost."""
+    mission, _, _, summary, _ = paper_run
+    tcas = summary["tcas"]
+    period = mission.tcas.period
+    cycles = tcas["cycle_times"]
+    assert len(cycles) > 100
+    assert abs(tcas["mean_period"] - period) < 0.02 * period
+    busy = [e["time"] for e in summary["timeline"] if e["kind"] in ("allocate", "takeover", "start", "launch")]
+    assert len(busy) >= 5
+    for t in busy:
+        near = [c for c in cycles if t - 3.0 <= c <= t + 3.0]
+        gaps = [b - a for a, b in zip(near, near[1:])]
+        assert len(near) >= 6.0 / period - 3, (t, near)
+        assert max(gaps) < 3 * period, (t, gaps)
+    # every advisory command was acknowledged; the vehicles heard the COLLISION
+    # reports and the ADS-B relay (what they did with it: test_tcas_encounters)
+    assert tcas["commands"] >= 4 and tcas["accepted"] == tcas["commands"] and tcas["failed"] == 0
+    assert tcas["collision_sent"] >= 2 and tcas["adsb_sent"] > 100

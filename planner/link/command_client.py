@@ -62,6 +62,7 @@ class CommandTransaction:
         self.use_int = use_int
         self.frame = frame
         self.attempts = 0
+        self.ack_timeout = ACK_TIMEOUT   # mission seconds before a resend (TCAS: one period)
         self.deadline = 0.0
         self.outcome: CommandOutcome | None = None
 
@@ -82,7 +83,7 @@ class CommandTransaction:
 
     def start(self, now: float) -> list:
         self.attempts = 1
-        self.deadline = now + ACK_TIMEOUT
+        self.deadline = now + self.ack_timeout
         return [self._message()]
 
     def handle(self, msg, now: float) -> list:
@@ -103,5 +104,5 @@ class CommandTransaction:
             self.outcome = CommandOutcome(self.command, CommandResult.TIMEOUT, self.attempts)
             return []
         self.attempts += 1
-        self.deadline = now + ACK_TIMEOUT
+        self.deadline = now + self.ack_timeout
         return [self._message()]

@@ -24,7 +24,7 @@ from ..link.wire import AUTOPILOT_COMPID, MAV
 from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, TaskStatus
 from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, route_timing
-from ..tcas import Tcas, Track
+from .avoidance import AdvisoryRecord, Avoidance
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock
 from .state import Aircraft, RunState, Task
@@ -53,17 +53,6 @@ class RunOptions:
     events: list[OperatorEvent] = field(default_factory=list)
 
 
-@dataclass
-class AdvisoryRecord:
-    time: float
-    sysid: int
-    name: str
-    sense: int
-    target: float
-    intruder: str
-    position: tuple[float, float, float]
-
-
 class MissionController:
     def __init__(self, mission: Mission, hub: Hub, clock: MissionClock,
                  timeline: Timeline, options: RunOptions | None = None) -> None:
@@ -81,12 +70,12 @@ class MissionController:
             {a.name: Aircraft(a, planned_altitude=mission.cruise_altitude) for a in mission.aircraft},
             {t.name: Task(t) for t in mission.tasks}, timeline)
         self.phases = PhaseClock()
-        self.tcas = Tcas(mission.tcas)
-        self.advisories: list[AdvisoryRecord] = []
+        # TCAS on the wire (planner.runtime.avoidance); None when turned off
+        self.avoidance = Avoidance(mission.tcas, hub, clock, timeline, self.telemetry,
+                                   self.state.aircraft.values, self._here) if self.options.tcas else None
         self.tracks: dict[str, list[tuple[float, float, float, float]]] = {
             a.name: [] for a in mission.aircraft}
         self._pending_events = sorted(self.options.events, key=lambda e: e.time)
-        self._commanded_alt: dict[int, tuple[float, int]] = {}   # sysid -> (target, mission seq)
         self._background: set[asyncio.Task] = set()
         self._started = False
         self._replan_needed = False
@@ -97,6 +86,10 @@ class MissionController:
         self.finished_reason = ""
 
     # -- helpers -------------------------------------------------------------
+    @property
+    def advisories(self) -> list[AdvisoryRecord]:
+        return self.avoidance.advisories if self.avoidance is not None else []
+
     def now(self) -> float:
         return self.clock.now()
 
@@ -127,7 +120,7 @@ class MissionController:
     # -- run -----------------------------------------------------------------------
     async def run(self) -> None:
         await self._wait_for_fleet()
-        tcas_task = self._spawn(self._tcas_loop()) if self.options.tcas else None
+        tcas_task = self._spawn(self.avoidance.run()) if self.avoidance is not None else None
         self._spawn(self._initialise())
         try:
             await self._control_loop()
@@ -638,7 +631,8 @@ class MissionController:
         if failure is None:
             ac.plan = plan
             ac.planned_altitude = self._task_altitude(task)
-            self._commanded_alt.pop(ac.spec.sysid, None)
+            if self.avoidance is not None:
+                self.avoidance.mission_changed(ac.spec.sysid)
             failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
         now = self.now()
         if failure is not None:
@@ -688,54 +682,3 @@ class MissionController:
             self.timeline.add(self.now(), "end", "planner", self.finished_reason)
             return True
         return self._stop.is_set()
-
-    # -- TCAS ---------------------------------------------------------------------------
-    async def _tcas_loop(self) -> None:
-        period = self.mission.tcas.period
-        next_t = self.now()
-        while True:
-            next_t += period
-            await self.clock.sleep_until(next_t)
-            if self.now() - next_t > period:   # fell behind: do not run a burst
-                next_t = self.now()
-            self._tcas_cycle(self.now())
-
-    def _tcas_cycle(self, now: float) -> None:
-        tracks = []
-        for ac in self.state.aircraft.values():
-            v = self.vehicle(ac)
-            if not ac.launched or not v.has_position or not v.airborne:
-                continue
-            tracks.append(Track(ac.spec.sysid, (v.x, v.y, v.alt), (v.vx, v.vy, v.vz),
-                                now - v.position_time, ac.planned_altitude))
-        decision = self.tcas.step(now, tracks)
-        names = {ac.spec.sysid: ac for ac in self.state.aircraft.values()}
-        for a, b, tau in decision.new_ra:
-            self.timeline.add(now, "tcas", f"{names[a].name}/{names[b].name}",
-                              f"resolution advisory, tau {tau:.1f} s")
-        for sysid, ra in decision.advisories.items():
-            ac = names[sysid]
-            if ac.status is AircraftStatus.DEAD or ac.profile is None:
-                continue
-            v = self.vehicle(ac)
-            last = self._commanded_alt.get(sysid)
-            if last is None or abs(last[0] - ra.target_altitude) > 0.5 or last[1] != v.mission_seq:
-                if last is None or abs(last[0] - ra.target_altitude) > 0.5:
-                    self.timeline.add(now, "tcas", ac.name,
-                                      f"{'CLIMB' if ra.sense > 0 else 'DESCEND'} to "
-                                      f"{ra.target_altitude:.0f} m (intruder {names[ra.intruder].name})")
-                    self.advisories.append(AdvisoryRecord(now, sysid, ac.name, ra.sense,
-                                                          ra.target_altitude, names[ra.intruder].name,
-                                                          (v.x, v.y, v.alt)))
-                self._commanded_alt[sysid] = (ra.target_altitude, v.mission_seq)
-                self._spawn(self._send_all_and_log(ac, ac.profile.change_altitude(
-                    sysid, ra.target_altitude, self._here(v))))
-        for sysid in decision.returning:
-            ac = names[sysid]
-            self._commanded_alt.pop(sysid, None)
-            if ac.status is AircraftStatus.DEAD or ac.profile is None:
-                continue
-            self.timeline.add(now, "tcas", ac.name,
-                              f"clear of conflict: back to {ac.planned_altitude:.0f} m")
-            self._spawn(self._send_all_and_log(ac, ac.profile.resume_altitude(
-                sysid, ac.planned_altitude, self._here(self.vehicle(ac)))))

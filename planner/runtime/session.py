@@ -136,6 +136,7 @@ def write_report(c: MissionController, cfg: SessionConfig) -> dict[str, Path]:
         "advisories": [{"time": r.time, "aircraft": r.name, "sense": r.sense, "target": r.target,
                         "intruder": r.intruder} for r in c.advisories],
         "phases": c.phases.summary(),
+        "tcas": c.avoidance.summary() if c.avoidance is not None else None,
     }
     paths["summary"] = out / f"{cfg.mission.name}-run.json"
     paths["summary"].write_text(json.dumps(summary, indent=2))

@@ -1,0 +1,288 @@
+"""The TCAS on the wire: every period (mission time, at any speedup) the
+fleet's reported positions go through the pure core (planner.tcas) and its
+decisions come out as MAVLink.
+
+- Each advisory becomes the aircraft's own altitude command (its autopilot
+  profile: DO_CHANGE_ALTITUDE, DO_REPOSITION, PX4's equivalent), confirmed by
+  COMMAND_ACK, resent within the period when no ACK comes, sent again on the
+  next cycle when it failed, and re-asserted when the mission moves on
+  (ArduPlane's next waypoint brings its own altitude back).
+- Its effect is checked in the next position reports: the core counts the
+  cycles an aircraft does not move its way, and the timeline says so.
+- The aircraft in conflict are told with COLLISION (id 247), and every
+  aircraft gets the others as ADSB_VEHICLE traffic (id 246) at 1 Hz, so an
+  autopilot with its own avoidance (ArduPilot AP_Avoidance, PX4 traffic
+  avoidance) sees the fleet.
+"""
+from __future__ import annotations
+
+import asyncio
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
+
+from ..clock import MissionClock
+from ..link.command_client import CommandTransaction
+from ..link.hub import Hub
+from ..link.telemetry import FleetTelemetry, VehicleState
+from ..link.wire import MAV
+from ..mission.model import AircraftStatus, TcasSettings
+from ..profiles import Here
+from ..tcas import Tcas, TcasDecision, Threat, Track, closest_approach
+from .state import Aircraft
+from .timeline import Timeline
+
+ICAO_BASE = 0xAC0000        # relayed traffic: ICAO address = ICAO_BASE + sysid (24 bits)
+RELAY_PERIOD = 1.0          # mission s between ADSB_VEHICLE rounds (1 Hz per aircraft)
+COLLISION_PERIOD = 1.0      # mission s between repeated COLLISION reports of one conflict
+MAX_TRAFFIC = 25            # nearest others relayed to each aircraft (AP_ADSB keeps a short list)
+TRAFFIC_MAX_AGE = 3.0       # s: an older position is not relayed
+ADSB_FLAGS = (MAV.ADSB_FLAGS_VALID_COORDS | MAV.ADSB_FLAGS_VALID_ALTITUDE | MAV.ADSB_FLAGS_VALID_HEADING
+              | MAV.ADSB_FLAGS_VALID_VELOCITY | MAV.ADSB_FLAGS_VALID_CALLSIGN
+              | MAV.ADSB_FLAGS_VERTICAL_VELOCITY_VALID)
+
+
+@dataclass
+class AdvisoryRecord:
+    time: float
+    sysid: int
+    name: str
+    sense: int
+    target: float
+    intruder: str
+    position: tuple[float, float, float]
+
+
+@dataclass
+class _Order:
+    """The altitude command an aircraft was last given for an advisory."""
+
+    target: float
+    seq: int                 # MISSION_CURRENT when sent
+    state: str = "sending"   # sending | accepted | failed
+    failures: int = 0
+
+
+@dataclass
+class AvoidanceStats:
+    cycles: list[float] = field(default_factory=list)     # mission time of each cycle
+    commands: int = 0
+    accepted: int = 0
+    failed: int = 0
+    collision_sent: int = 0
+    adsb_sent: int = 0
+    reversals: int = 0
+    noncompliant: int = 0
+
+
+class Avoidance:
+    def __init__(self, settings: TcasSettings, hub: Hub, clock: MissionClock, timeline: Timeline,
+                 telemetry: FleetTelemetry, aircraft: Callable[[], Iterable[Aircraft]],
+                 here: Callable[[VehicleState], Here]) -> None:
+        self.settings = settings
+        self.hub = hub
+        self.clock = clock
+        self.timeline = timeline
+        self.telemetry = telemetry
+        self.aircraft = aircraft
+        self.here = here
+        self.tcas = Tcas(settings)
+        self.advisories: list[AdvisoryRecord] = []
+        self.stats = AvoidanceStats()
+        self._orders: dict[int, _Order] = {}
+        self._positions: dict[int, object] = {}            # last GLOBAL_POSITION_INT per sysid
+        self._collision_at: dict[tuple[int, int], float] = {}
+        self._next_relay = 0.0
+        self._stale: set[int] = set()
+        self._tasks: set[asyncio.Task] = set()
+        telemetry.listeners.append(self._on_message)
+
+    def _on_message(self, v: VehicleState, msg) -> None:
+        if msg.get_type() == "GLOBAL_POSITION_INT":
+            self._positions[v.sysid] = msg
+
+    def mission_changed(self, sysid: int) -> None:
+        """A new mission brings its own altitudes: the next cycle re-asserts
+        any advisory still in force."""
+        self._orders.pop(sysid, None)
+
+    # -- the loop ------------------------------------------------------------------
+    async def run(self) -> None:
+        """Cycles on a fixed grid of mission time: a late cycle is not made up
+        by a burst, the next one is back on the grid."""
+        period = self.settings.period
+        next_t = self.clock.now()
+        try:
+            while True:
+                next_t += period
+                await self.clock.sleep_until(next_t)
+                now = self.clock.now()
+                if now - next_t > period:
+                    next_t += period * math.floor((now - next_t) / period)
+                self.cycle(now)
+        finally:
+            for t in list(self._tasks):
+                t.cancel()
+
+    def _spawn(self, coro) -> None:
+        task = asyncio.get_running_loop().create_task(coro)
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+
+    # -- one cycle -----------------------------------------------------------------
+    def cycle(self, now: float) -> TcasDecision:
+        self.stats.cycles.append(now)
+        fleet = {ac.spec.sysid: ac for ac in self.aircraft()}
+        tracks = {}
+        for ac in fleet.values():
+            v = self.telemetry.get(ac.spec.sysid)
+            if not ac.launched or not v.has_position or not v.airborne:
+                continue
+            tracks[ac.spec.sysid] = Track(ac.spec.sysid, (v.x, v.y, v.alt), (v.vx, v.vy, v.vz),
+                                          now - v.position_time, ac.planned_altitude)
+        decision = self.tcas.step(now, list(tracks.values()))
+        self._log(now, decision, fleet)
+        self._command(now, decision, fleet)
+        self._report_conflicts(now, decision, tracks)
+        if now >= self._next_relay:
+            self._next_relay = now + RELAY_PERIOD
+            self._relay_traffic(now, fleet)
+        return decision
+
+    def _log(self, now: float, d: TcasDecision, fleet: dict[int, Aircraft]) -> None:
+        name = {sid: ac.name for sid, ac in fleet.items()}
+        for sid in sorted(set(d.stale) - self._stale):
+            self.timeline.add(now, "tcas", name.get(sid, str(sid)),
+                              f"position older than {self.settings.max_age:g} s: not trusted")
+        self._stale = set(d.stale)
+        for a, b, tau in d.new_ra:
+            self.timeline.add(now, "tcas", f"{name[a]}/{name[b]}", f"resolution advisory, tau {tau:.1f} s")
+        for a, b in d.reversals:
+            self.stats.reversals += 1
+            self.timeline.add(now, "tcas", f"{name[a]}/{name[b]}", "sense reversal")
+        for sid, what in d.noncompliant:
+            self.stats.noncompliant += 1
+            self.timeline.add(now, "tcas", name[sid], f"not complying: {what}")
+        for a, b in d.no_room:
+            self.timeline.add(now, "tcas", f"{name[a]}/{name[b]}",
+                              "no room in the altitude band to part them")
+
+    # -- altitude commands ---------------------------------------------------------------
+    def _command(self, now: float, d: TcasDecision, fleet: dict[int, Aircraft]) -> None:
+        for sysid, ra in d.advisories.items():
+            ac = fleet[sysid]
+            if ac.status is AircraftStatus.DEAD or ac.profile is None:
+                continue
+            v = self.telemetry.get(sysid)
+            order = self._orders.get(sysid)
+            changed = order is None or abs(order.target - ra.target_altitude) > 0.5
+            if changed:
+                word = {1: "CLIMB", -1: "DESCEND", 0: "HOLD"}[ra.sense]
+                self.timeline.add(now, "tcas", ac.name, f"{word} to {ra.target_altitude:.0f} m "
+                                                        f"(intruder {fleet[ra.intruder].name})")
+                self.advisories.append(AdvisoryRecord(now, sysid, ac.name, ra.sense, ra.target_altitude,
+                                                      fleet[ra.intruder].name, (v.x, v.y, v.alt)))
+            elif order.state == "sending" or (order.state == "accepted" and order.seq == v.mission_seq):
+                continue
+            failures = order.failures if order is not None and not changed else 0
+            self._orders[sysid] = _Order(ra.target_altitude, v.mission_seq, failures=failures)
+            txns = ac.profile.change_altitude(sysid, ra.target_altitude, self.here(v))
+            self._spawn(self._send(ac, txns, self._orders[sysid]))
+        for sysid in d.returning:
+            ac = fleet[sysid]
+            self._orders.pop(sysid, None)
+            if ac.status is AircraftStatus.DEAD or ac.profile is None:
+                continue
+            self.timeline.add(now, "tcas", ac.name, f"clear of conflict: back to {ac.planned_altitude:.0f} m")
+            txns = ac.profile.resume_altitude(sysid, ac.planned_altitude, self.here(self.telemetry.get(sysid)))
+            self._spawn(self._send(ac, txns, None))
+
+    async def _send(self, ac: Aircraft, txns: list[CommandTransaction], order: _Order | None) -> None:
+        """Run the commands in order, each resent every period until its
+        COMMAND_ACK; a failure is said once and the order marked for the
+        next cycle to send again."""
+        for txn in txns:
+            txn.ack_timeout = self.settings.period
+            self.stats.commands += 1
+            outcome = await self.hub.run(txn)
+            if not outcome.ok:
+                self.stats.failed += 1
+                if order is not None:
+                    order.state = "failed"
+                    order.failures += 1
+                    if order.failures > 1:
+                        return
+                self.timeline.add(self.clock.now(), "error", ac.name,
+                                  f"{outcome}{'; sent again next cycle' if order is not None else ''}")
+                return
+            self.stats.accepted += 1
+        if order is not None:
+            order.state = "accepted"
+
+    # -- COLLISION to the aircraft in conflict -------------------------------------------
+    def _report_conflicts(self, now: float, d: TcasDecision, tracks: dict[int, Track]) -> None:
+        high = {key for key, p in self.tcas.pairs.items() if p.threat is Threat.RA}
+        low = {(a, b) for a, b, _ in d.new_ta}
+        for key in sorted(high | low):
+            if key[0] not in tracks or key[1] not in tracks:
+                continue
+            due = self._collision_at.get(key)
+            if key in low or due is None or now - due >= COLLISION_PERIOD:
+                level = MAV.MAV_COLLISION_THREAT_LEVEL_HIGH if key in high else MAV.MAV_COLLISION_THREAT_LEVEL_LOW
+                action = (MAV.MAV_COLLISION_ACTION_ASCEND_OR_DESCEND if key in high
+                          else MAV.MAV_COLLISION_ACTION_REPORT)
+                self._collision(key, tracks, level, action)
+                self._collision_at[key] = now
+        for key in d.cleared:
+            self._collision_at.pop(key, None)
+            if key[0] in tracks and key[1] in tracks:
+                self._collision(key, tracks, MAV.MAV_COLLISION_THREAT_LEVEL_NONE, MAV.MAV_COLLISION_ACTION_NONE)
+
+    def _collision(self, key: tuple[int, int], tracks: dict[int, Track], level: int, action: int) -> None:
+        a, b = tracks[key[0]], tracks[key[1]]
+        t, horiz, vert = closest_approach(a, b)
+        for me, other in ((a, b), (b, a)):
+            msg = MAV.MAVLink_collision_message(MAV.MAV_COLLISION_SRC_MAVLINK_GPS_GLOBAL_INT, other.sysid,
+                                                action, level, t, vert, horiz)
+            if self.hub.send(me.sysid, msg):
+                self.stats.collision_sent += 1
+
+    # -- ADSB_VEHICLE relay --------------------------------------------------------------
+    def _relay_traffic(self, now: float, fleet: dict[int, Aircraft]) -> None:
+        fresh = {}
+        for sysid, msg in self._positions.items():
+            v = self.telemetry.get(sysid)
+            if sysid in fleet and now - v.position_time <= TRAFFIC_MAX_AGE:
+                fresh[sysid] = (v, self._adsb(sysid, msg, now - v.position_time))
+        for me in fleet:
+            mine = self.telemetry.get(me)
+            if me not in fresh or me not in self.hub.routes:
+                continue
+            others = sorted((math.hypot(v.x - mine.x, v.y - mine.y), sid) for sid, (v, _) in fresh.items()
+                            if sid != me)
+            for _, sid in others[:MAX_TRAFFIC]:
+                if self.hub.send(me, fresh[sid][1]):
+                    self.stats.adsb_sent += 1
+
+    @staticmethod
+    def _adsb(sysid: int, pos, age: float):
+        """ADSB_VEHICLE from an aircraft's own GLOBAL_POSITION_INT: geometric
+        (AMSL) altitude in mm, course in cdeg, speeds in cm/s (vertical up)."""
+        vn, ve = pos.vx, pos.vy
+        course = pos.hdg if pos.hdg != 65535 else int(round(math.degrees(math.atan2(ve, vn)) * 100)) % 36000
+        return MAV.MAVLink_adsb_vehicle_message(
+            ICAO_BASE + sysid, pos.lat, pos.lon, MAV.ADSB_ALTITUDE_TYPE_GEOMETRIC, pos.alt,
+            course, min(int(math.hypot(vn, ve)), 65535), max(-32768, min(32767, -pos.vz)),
+            f"MAVC{sysid:03d}".encode(), MAV.ADSB_EMITTER_TYPE_UAV, min(255, max(0, int(age))),
+            ADSB_FLAGS, 0)
+
+    def summary(self) -> dict:
+        c = self.stats.cycles
+        gaps = [b - a for a, b in zip(c, c[1:])]
+        return {"period": self.settings.period, "cycles": len(c),
+                "mean_period": (c[-1] - c[0]) / (len(c) - 1) if len(c) > 1 else None,
+                "max_gap": max(gaps) if gaps else None, "cycle_times": [round(t, 3) for t in c],
+                "commands": self.stats.commands, "accepted": self.stats.accepted,
+                "failed": self.stats.failed, "collision_sent": self.stats.collision_sent,
+                "adsb_sent": self.stats.adsb_sent, "reversals": self.stats.reversals,
+                "noncompliant": self.stats.noncompliant}
