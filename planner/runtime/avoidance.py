@@ -36,6 +36,7 @@ ICAO_BASE = 0xAC0000        # relayed traffic: ICAO address = ICAO_BASE + sysid 
 RELAY_PERIOD = 1.0          # mission s between ADSB_VEHICLE rounds (1 Hz per aircraft)
 COLLISION_PERIOD = 1.0      # mission s between repeated COLLISION reports of one conflict
 MAX_TRAFFIC = 25            # nearest others relayed to each aircraft (AP_ADSB keeps a short list)
+RELAY_RANGE = 2000.0        # m: farther traffic is not relayed (a fleet over a wide area stays O(N))
 TRAFFIC_MAX_AGE = 3.0       # s: an older position is not relayed
 ADSB_FLAGS = (MAV.ADSB_FLAGS_VALID_COORDS | MAV.ADSB_FLAGS_VALID_ALTITUDE | MAV.ADSB_FLAGS_VALID_HEADING
               | MAV.ADSB_FLAGS_VALID_VELOCITY | MAV.ADSB_FLAGS_VALID_CALLSIGN
@@ -258,8 +259,8 @@ class Avoidance:
             mine = self.telemetry.get(me)
             if me not in fresh or me not in self.hub.routes:
                 continue
-            others = sorted((math.hypot(v.x - mine.x, v.y - mine.y), sid) for sid, (v, _) in fresh.items()
-                            if sid != me)
+            others = sorted((r, sid) for sid, (v, _) in fresh.items()
+                            if sid != me and (r := math.hypot(v.x - mine.x, v.y - mine.y)) <= RELAY_RANGE)
             for _, sid in others[:MAX_TRAFFIC]:
                 if self.hub.send(me, fresh[sid][1]):
                     self.stats.adsb_sent += 1

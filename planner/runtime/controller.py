@@ -78,6 +78,7 @@ class MissionController:
         self._pending_events = sorted(self.options.events, key=lambda e: e.time)
         self._background: set[asyncio.Task] = set()
         self._started = False
+        self._initialised = False   # every aircraft was sent to its standby point (step 2)
         self._replan_needed = False
         self._death_pending: list[str] = []
         self._stop = asyncio.Event()
@@ -167,6 +168,7 @@ class MissionController:
             if ac.status is AircraftStatus.DEAD:
                 continue
             await self._launch(ac)
+        self._initialised = True
 
     async def _launch(self, ac: Aircraft) -> bool:
         """Upload the standby mission and start it; True when accepted."""
@@ -667,7 +669,7 @@ class MissionController:
     def _finished(self) -> bool:
         tasks = list(self.state.tasks.values())
         if all(t.status is TaskStatus.DONE for t in tasks):
-            if any((a.status is AircraftStatus.UNSTARTED and a.launched) or a.reviving
+            if not self._initialised or any((a.status is AircraftStatus.UNSTARTED and a.launched) or a.reviving
                    or a.standby_pending for a in self.state.aircraft.values()):
                 return False   # let every aircraft on its way reach its standby point
             self.finished_reason = "all tasks done"
