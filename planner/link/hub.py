@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import time
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
@@ -21,6 +22,11 @@ from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV
 
 log = logging.getLogger(__name__)
 TICK_WALL = 0.005   # how often transactions are ticked, wall seconds
+# A resend waits at least this long in wall time, whatever the speedup: the
+# round trip it waits for is real time (scheduling, sockets), and at 20x a
+# mission-time timeout of 1 s is only 50 ms, less than a loaded machine can
+# promise. At 1x every protocol timeout is far longer than this.
+MIN_RESEND_WALL = 0.15
 
 
 class Transaction(Protocol):
@@ -63,6 +69,7 @@ class Hub:
         self._parsers: dict[tuple[int, Address], MAV.MAVLink] = {}
         self._subscribers: list[Callable[[Any], None]] = []
         self._active: list[tuple[Transaction, asyncio.Future]] = []
+        self._last_sent: dict[int, float] = {}   # id(transaction) -> wall time it last sent
         self._ticker: asyncio.Task | None = None
         self.sent = 0
         self.received = 0
@@ -160,6 +167,7 @@ class Hub:
         """Start a protocol transaction and wait for its outcome."""
         fut: asyncio.Future = asyncio.get_running_loop().create_future()
         self._active.append((txn, fut))
+        self._last_sent[id(txn)] = time.monotonic()
         self._send_all(txn.target_system, txn.start(self.clock.now()))
         self._reap()
         return await fut
@@ -174,6 +182,7 @@ class Hub:
             if txn.done:
                 if not fut.done():
                     fut.set_result(txn.outcome)
+                self._last_sent.pop(id(txn), None)
             else:
                 still.append((txn, fut))
         self._active = still
@@ -183,8 +192,11 @@ class Hub:
             await asyncio.sleep(TICK_WALL)
             if not self._active:
                 continue
-            now = self.clock.now()
+            now, wall = self.clock.now(), time.monotonic()
             for txn, _ in list(self._active):
-                if not txn.done:
-                    self._send_all(txn.target_system, txn.tick(now))
+                if not txn.done and wall - self._last_sent.get(id(txn), 0.0) >= MIN_RESEND_WALL:
+                    out = txn.tick(now)
+                    if out:
+                        self._last_sent[id(txn)] = wall
+                    self._send_all(txn.target_system, out)
             self._reap()
