@@ -154,6 +154,12 @@ class Flown:
     wall: float = 0.0
     output: str = ""
 
+    @property
+    def failures(self) -> list[str]:
+        """What kept aircraft from flying their part (a run to fly again)."""
+        return [f"{e['subject']}: {e['text']}" for e in self.timeline
+                if e["kind"] == "error" and ("launch failed" in e["text"] or "upload failed" in e["text"])]
+
 
 def fly(encounters: list[Encounter], tcas: bool, speedup: float, out: Path, name: str,
         settings: str = "") -> Flown:
@@ -182,6 +188,8 @@ def fly(encounters: list[Encounter], tcas: bool, speedup: float, out: Path, name
         except subprocess.TimeoutExpired:
             sitl.kill()
             sitl_out, _ = sitl.communicate()
+    (out / f"{name}-sitl.txt").write_text(sitl_out)
+    (out / f"{name}-planner.txt").write_text(planner.stdout + planner.stderr)
     heard = {}
     for line in sitl_out.splitlines():
         if " heard " in line and line.startswith("sitl: sysid="):
@@ -346,6 +354,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speedup", type=float, default=10.0,
                     help="SITL and planner speedup (default 10: launch timing, and so the geometry, holds under load)")
     ap.add_argument("--batch", type=int, default=12, help="aircraft per SITL/planner run (default 12)")
+    ap.add_argument("--attempts", type=int, default=3,
+                    help="fly a batch again when an aircraft could not be launched (default 3)")
     ap.add_argument("--out", default=str(ROOT / "out" / "tcas_encounters"))
     ns = ap.parse_args(argv)
     from bench_sitl import machine
@@ -364,11 +374,15 @@ def main(argv: list[str] | None = None) -> int:
         batch = renumber(batch)
         flown = {}
         for tcas in (False, True):
-            flown[tcas] = fly(batch, tcas, ns.speedup, out, f"batch{k:02d}-{'on' if tcas else 'off'}")
-            f = flown[tcas]
-            if f.returncode != 0 or not f.tracks:
-                print(f"batch {k} TCAS {'on' if tcas else 'off'}: planner exit {f.returncode}\n"
-                      f"{f.output[-2000:]}", file=sys.stderr)
+            for attempt in range(1, ns.attempts + 1):
+                flown[tcas] = f = fly(batch, tcas, ns.speedup, out, f"batch{k:02d}-{'on' if tcas else 'off'}")
+                if f.returncode == 0 and f.tracks and not f.failures:
+                    break
+                # not an encounter result: an aircraft never got its mission (a starved machine)
+                print(f"batch {k} TCAS {'on' if tcas else 'off'} attempt {attempt}: planner exit "
+                      f"{f.returncode}; {'; '.join(f.failures[:3]) or f.output[-500:]}", file=sys.stderr)
+            else:
+                print(f"batch {k}: not flown after {ns.attempts} attempts", file=sys.stderr)
                 return 1
         results += analyse(batch, flown[False], flown[True], settings)
         print(f"batch {k}: {len(batch)} encounters, {sum(len(e.flights) for e in batch)} aircraft, "

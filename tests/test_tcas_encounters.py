@@ -36,6 +36,7 @@ def flown(tmp_path_factory):
     on = te.fly(encounters, True, SPEEDUP, out, "enc-on")
     for f in (off, on):
         assert f.returncode == 0, f.output[-3000:]
+        assert not f.failures, f"aircraft not launched: {f.failures}"
     return encounters, off, on, te.analyse(encounters, off, on, S), out
 
 
