@@ -112,6 +112,7 @@ class Tcas:
         self.s = settings
         self.pairs: dict[tuple[int, int], _Pair] = {}
         self.manoeuvres: dict[int, _Manoeuvre] = {}
+        self._reversing: set[int] = set()   # members of pairs reversed this cycle
 
     def in_resolution(self, sysid: int) -> bool:
         return sysid in self.manoeuvres
@@ -150,7 +151,8 @@ class Tcas:
             miss2 = np.where(closing > 1e-9, r2 - closing ** 2 / w2, r2)
         near_h = r2 < s.dmod ** 2
         level = np.abs(dz) < s.zthr
-        ra = (((tau < s.tau_ra) & (miss2 < s.hmd ** 2)) | near_h) & (level | (t_coalt < s.tau_ra))
+        hmd_ok = miss2 < s.hmd ** 2 if s.hmd > 0 else True
+        ra = (((tau < s.tau_ra) & hmd_ok) | near_h) & (level | (t_coalt < s.tau_ra))
         ta = ((tau < s.tau_ta) | near_h) & (level | (t_coalt < s.tau_ta))
         clear = (closing <= 0) & ~near_h      # apart and opening: no return into conflict
         return _PairMetrics(i, j, tau, ra, ta, clear)
@@ -253,6 +255,7 @@ class Tcas:
         the other the opposite). Also says who, after as many cycles, has
         neither moved its way nor is moving its way now."""
         s = self.s
+        self._reversing = set()
         for key, pair in pairs.items():
             if pair.threat is not Threat.RA or key[0] not in alt or key[1] not in alt:
                 continue
@@ -273,6 +276,7 @@ class Tcas:
                     pair.upper = me if man.sense < 0 else (key[0] if me == key[1] else key[1])
                     pair.reversed = True
                     pair.wrong = {}
+                    self._reversing |= set(key)
                     out.reversals.append(key)
                     out.noncompliant.append((me, f"{'descending' if man.sense > 0 else 'climbing'} "
                                                  f"at {abs(vz[me]):.1f} m/s against its advisory"))
@@ -316,6 +320,8 @@ class Tcas:
 
         for x in g.members:
             man = self.manoeuvres.get(x)
+            if man is not None and man.sense * senses[x] < 0 and x not in self._reversing:
+                senses[x] = 0      # a new place in a deep stack weakens a sense, never reverses it
             if senses[x] != 0 and (man is None or man.sense != senses[x]) and not room(x, senses[x]):
                 senses[x] = 0
         for upper, lower in g.edges:
@@ -366,6 +372,18 @@ class Tcas:
                     target = max(target, prev.target) if sense > 0 else min(target, prev.target)
                 target = float(min(max(target, s.min_altitude), s.max_altitude))
                 man = _Manoeuvre(sense, target, mates | (prev.intruders if prev else frozenset()), own)
+            # In a stack of four or more, stay ALIM beyond the partners that go
+            # the same way (their targets were set first), kept or not.
+            if sense > 0:
+                floor = [targets[j] + s.alim for j in g.below.get(x, ()) if senses.get(j) == sense and j in targets]
+                if floor and man.target < max(floor):
+                    man = _Manoeuvre(sense, float(min(max(floor), s.max_altitude)), man.intruders | mates,
+                                     man.start_alt, man.cycles, man.reported)
+            elif sense < 0:
+                roof = [targets[j] - s.alim for j in g.above.get(x, ()) if senses.get(j) == sense and j in targets]
+                if roof and man.target > min(roof):
+                    man = _Manoeuvre(sense, float(max(min(roof), s.min_altitude)), man.intruders | mates,
+                                     man.start_alt, man.cycles, man.reported)
             manoeuvres[x] = man
             targets[x] = man.target
             urgent = min(mates, key=lambda j: self.pairs[(min(x, j), max(x, j))].tau)

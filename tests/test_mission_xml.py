@@ -176,7 +176,7 @@ BROKEN_EXPECTED: dict[str, list[tuple[int, str]]] = {
     "bad_latitude.xml": [(3, "lat=143.5 must be within -90..90")],
     "tcas_order.xml": [(3, "tau_ra=8 must not exceed tau_ta=4")],
     "tcas_thresholds.xml": [(3, "zthr=10 must not be below alim=15"),
-                            (3, "hmd=5 must not be below dmod=10"),
+                            (3, "hmd=5 must be 0 (off) or not below dmod=10"),
                             (3, "reversal_cycles=2.5 must be a whole number >= 1"),
                             (3, "clear_cycles=0 must be a whole number >= 1")],
     "many_problems.xml": [

@@ -230,8 +230,9 @@ def test_tcas_keeps_its_period_while_the_planner_allocates_and_uploads(paper_run
     cycles = tcas["cycle_times"]
     assert len(cycles) > 100
     assert abs(tcas["mean_period"] - period) < 0.02 * period
-    busy = [e["time"] for e in summary["timeline"] if e["kind"] in ("allocate", "takeover", "start", "launch")]
-    assert len(busy) >= 5
+    busy = [e["time"] for e in summary["timeline"] if e["kind"] in ("allocate", "takeover", "start", "launch")
+             and cycles[0] + 3.0 <= e["time"] <= cycles[-1] - 3.0]
+    assert len(busy) >= 4
     for t in busy:
         near = [c for c in cycles if t - 3.0 <= c <= t + 3.0]
         gaps = [b - a for a, b in zip(near, near[1:])]

@@ -370,3 +370,12 @@ def test_large_fleet_screening_by_kd_tree_finds_the_same_conflicts_as_all_pairs(
         runs.append(seen)
     assert runs[0] == runs[1]
     assert sum(len(a) for a, _ in runs[0]) > 0   # the sky is crowded enough to resolve something
+
+
+def test_horizontal_miss_distance_filter_when_the_file_sets_one():
+    # head-on on parallel tracks 40 m apart, co-altitude, 4 s to closest approach
+    tr = [track(1, -60, 0, 80, vx=15), track(2, 60, 40, 80, vx=-15)]
+    assert set(Tcas(S).step(0.0, tr).advisories) == {1, 2}          # default: no filter
+    assert Tcas(TcasSettings(hmd=20.0)).step(0.0, tr).advisories == {}
+    near = [track(1, -60, 0, 80, vx=15), track(2, 60, 8, 80, vx=-15)]   # 8 m miss: resolved
+    assert set(Tcas(TcasSettings(hmd=20.0)).step(0.0, near).advisories) == {1, 2}

@@ -253,7 +253,9 @@ class TcasSettings:
     minimum safe height and the geofence ceiling. ``zthr`` is the vertical
     threshold of the alerts (Paparazzi's 2 x ALIM); ``hmd`` the horizontal
     miss distance filter of TCAS II (no resolution for a pair whose straight
-    paths pass farther apart than that); an aircraft moving against
+    paths pass farther apart than that; 0, the default, is off: a circling
+    aircraft's straight-line prediction would hold a real conflict back); an
+    aircraft moving against
     its advisory for ``reversal_cycles`` cycles makes the pair reverse; an
     advisory ends after ``clear_cycles`` cycles of divergence (hysteresis).
     """
@@ -267,7 +269,7 @@ class TcasSettings:
     min_altitude: float = 20.0
     max_altitude: float = 150.0
     zthr: float = 30.0
-    hmd: float = 20.0
+    hmd: float = 0.0
     reversal_cycles: int = 4
     clear_cycles: int = 2
 

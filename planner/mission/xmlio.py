@@ -363,6 +363,7 @@ class _Builder:
         names = ("period", "tau_ta", "tau_ra", "dmod", "alim", "max_age",
                  "min_altitude", "max_altitude", "zthr", "hmd", "reversal_cycles", "clear_cycles")
         values = {k: self._num(el, k, getattr(base, k)) for k in names}
+        self._check(el, "hmd", values["hmd"], values["hmd"] is not None and values["hmd"] >= 0, ">= 0")
         for key in ("period", "tau_ta", "tau_ra", "alim", "max_age", "zthr"):
             v = values[key]
             self._check(el, key, v, v is not None and v > 0, "> 0")
@@ -376,8 +377,8 @@ class _Builder:
             self._add(el, f"<tcas>: zthr={z:g} must not be below alim={alim:g} "
                           "(the alert must come before separation is lost)")
         hmd, dmod = values["hmd"], values["dmod"]
-        if hmd is not None and dmod is not None and hmd < dmod:
-            self._add(el, f"<tcas>: hmd={hmd:g} must not be below dmod={dmod:g} "
+        if hmd is not None and dmod is not None and 0 < hmd < dmod:
+            self._add(el, f"<tcas>: hmd={hmd:g} must be 0 (off) or not below dmod={dmod:g} "
                           "(a pair that will pass within dmod must be resolved)")
         v = values["dmod"]
         self._check(el, "dmod", v, v is not None and v >= 0, ">= 0")
