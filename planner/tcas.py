@@ -213,7 +213,7 @@ class Tcas:
 
         # New conflicts, most urgent first, are oriented: the higher goes up.
         for tau, (a, b) in sorted(new):
-            keep[(a, b)] = _Pair(Threat.RA, upper=self._upper(a, b, alt, keep), tau=tau)
+            keep[(a, b)] = _Pair(Threat.RA, upper=self._upper(a, b, alt, vz, tau, keep), tau=tau)
             out.new_ra.append((a, b, tau))
         self.pairs = keep
 
@@ -222,11 +222,19 @@ class Tcas:
         out.returning = sorted(before - set(self.manoeuvres))
         return out
 
-    def _upper(self, a: int, b: int, alt: dict[int, float], pairs: dict) -> int:
-        """Which of a new pair goes up: the one already higher; at equal
+    def _upper(self, a: int, b: int, alt: dict[int, float], vz: dict[int, float], tau: float,
+               pairs: dict) -> int:
+        """Which of a new pair goes up: the one higher at the closest
+        approach, its altitude projected with its vertical speed over at most
+        tau_ra (TCAS II's sense; for two level aircraft the one already
+        higher, and one climbing through the other's level is not told to
+        reverse its climb, Paparazzi's rule for a climbing peer); at equal
         altitude the one already climbing (or the other of one already
         descending) for its other conflicts, else the higher sysid."""
-        dz = alt[b] - alt[a]
+        ahead = min(max(tau, 0.0), self.s.tau_ra)
+        dz = (alt[b] + vz[b] * ahead) - (alt[a] + vz[a] * ahead)
+        if abs(dz) < CO_ALTITUDE:
+            dz = alt[b] - alt[a]
         if abs(dz) >= CO_ALTITUDE:
             return b if dz > 0 else a
         sa, sb = (self._sense_now(x, pairs) for x in (a, b))

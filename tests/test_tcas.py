@@ -379,3 +379,12 @@ def test_horizontal_miss_distance_filter_when_the_file_sets_one():
     assert Tcas(TcasSettings(hmd=20.0)).step(0.0, tr).advisories == {}
     near = [track(1, -60, 0, 80, vx=15), track(2, 60, 8, 80, vx=-15)]   # 8 m miss: resolved
     assert set(Tcas(TcasSettings(hmd=20.0)).step(0.0, near).advisories) == {1, 2}
+
+
+def test_one_climbing_through_the_others_level_keeps_climbing_the_other_descends():
+    # 2 is 6 m below 1 but climbs at 5 m/s: at the closest approach (4 s) it is above
+    tr = [track(1, -60, 0, 44, vx=15), track(2, 60, 0, 38, vx=-15, vz=5.0, planned=100.0)]
+    assert senses(Tcas(S).step(0.0, tr)) == {1: -1, 2: +1}
+    # level, the same 6 m below: the higher one climbs
+    tr[1] = track(2, 60, 0, 38, vx=-15)
+    assert senses(Tcas(S).step(0.0, tr)) == {1: +1, 2: -1}
