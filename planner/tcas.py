@@ -364,8 +364,13 @@ class Tcas:
                 own = alt[x]
 
                 def level(j: int) -> float | None:
+                    """Where partner j will be: its target if it goes our way,
+                    a third of ALIM farther if it holds (we make the whole
+                    separation alone, so not just to its edge), else now."""
                     if senses.get(j) == sense and j in targets:
                         return targets[j]
+                    if j in alt and senses.get(j) == 0:
+                        return alt[j] + sense * s.alim / 3
                     return alt.get(j)
 
                 if sense > 0:
