@@ -382,7 +382,7 @@ def bench_scale_point(n: int, window: float, seed: int) -> dict:
         summary = json.loads((Path(tmp) / f"scale{n}-run.json").read_text())
         started = sum(1 for e in summary["timeline"] if e["kind"] in ("allocate", "start"))
         periods = gpi_periods(Path(tmp) / f"scale{n}.tlog", summary["unix_start"])
-        tcas = summary["tcas_cycles"]
+        tcas = tcas_period(summary["tcas"])
         return {"aircraft": n, "tasks": 3 * n, "window_s": wall,
                 "planner_cpu_per_s": c_planner / wall, "sitl_cpu_per_vehicle": c_sitl / wall / n,
                 "messages_per_s": summary["link"]["received"] / wall,
@@ -393,6 +393,19 @@ def bench_scale_point(n: int, window: float, seed: int) -> dict:
                 "task_events": started,
                 "tcas_held": tcas.get("count", 0) > 0 and tcas.get("missed", 0) == 0,
                 "telemetry_held": periods["p99_worst_s"] < 2 * GPI_PERIOD}
+
+
+def tcas_period(tcas: dict | None) -> dict:
+    """From the run report's TCAS cycle times (mission s): cycles run, the
+    99th percentile of how late a cycle came after the one before, and how
+    many came more than half a period late."""
+    import numpy as np
+    if not tcas or len(tcas["cycle_times"]) < 2:
+        return {"count": 0}
+    gaps = np.diff(tcas["cycle_times"])
+    late = gaps - tcas["period"]
+    return {"count": len(tcas["cycle_times"]), "p99_late": float(np.percentile(late, 99)),
+            "missed": int((late > tcas["period"] / 2).sum())}
 
 
 def fit_exponent(ns: list[int], ys: list[float]) -> float:

@@ -139,18 +139,23 @@ def test_phase_table_and_timeline_printed(paper_run):
     assert "Kill AC" in stdout
 
 
-def test_the_report_says_how_the_tcas_loop_kept_its_period(paper_run):
-    """One cycle per 0.5 s of mission time from the first connection to the
-    end (the figures scripts/bench reads)."""
-    _, _, _, summary, _ = paper_run
-    cycles = summary["tcas_cycles"]
-    end = summary["timeline"][-1]["time"]
-    start = next(e["time"] for e in summary["timeline"] if e["kind"] == "connect")
-    assert cycles["period"] == 0.5
-    assert abs(cycles["count"] - (end - start) / 0.5) < 0.1 * (end - start) / 0.5 + 5, cycles
-    assert 0 <= cycles["median_late"] <= cycles["p99_late"] <= cycles["max_late"]
-    assert summary["link"]["received"] > 0 and summary["link"]["sent"] > 0
-
+def test_the_report_lines_the_tlog_up_with_the_timeline(paper_run):
+    """unix_start + mission time is the tlog's stamp (what scripts/bench
+    reads replanning latency from): the first vehicle heard in the tlog is
+    heard at the timeline's first connect, give or take a control cycle."""
+    from pymavlink import mavutil
+    _, _, _, summary, out = paper_run
+    first_connect = next(e for e in summary["timeline"] if e["kind"] == "connect")
+    sysid = int(first_connect["text"].split()[1])
+    log = mavutil.mavlink_connection(str(out / "paper.tlog"), dialect="ardupilotmega")
+    while True:
+        m = log.recv_match(type="HEARTBEAT")
+        assert m is not None, "no heartbeat in the tlog"
+        if m.get_srcSystem() == sysid:
+            break
+    assert abs((m._timestamp - summary["unix_start"]) - first_connect["time"]) < 1.0
+    assert summary["speedup"] == SPEEDUP
+    assert summary["link"]["received"] > 1000 and summary["link"]["sent"] > 10
 
 def _missions_and_progress(path):
     """From the log alone: each vehicle's accepted missions (in order) and the
@@ -256,3 +261,26 @@ def test_replay_of_the_paper_log_gives_its_allocations_death_takeover_and_adviso
     md = (out / "paper-timeline.md").read_text()
     assert "WORKING -> DEAD" in md and "### blue" in md
     assert "updating" in (out / "paper-phases.txt").read_text()
+def test_tcas_keeps_its_period_while_the_planner_allocates_and_uploads(paper_run):
+    """The TCAS cycles sit on a fixed grid of mission time: over the whole run
+    their mean period is the file's, and around the allocation and the
+    takeover (plans computed, missions uploaded, modes set) no cycle is
+    lost."""
+    mission, _, _, summary, _ = paper_run
+    tcas = summary["tcas"]
+    period = mission.tcas.period
+    cycles = tcas["cycle_times"]
+    assert len(cycles) > 100
+    assert abs(tcas["mean_period"] - period) < 0.02 * period
+    busy = [e["time"] for e in summary["timeline"] if e["kind"] in ("allocate", "takeover", "start", "launch")
+             and cycles[0] + 3.0 <= e["time"] <= cycles[-1] - 3.0]
+    assert len(busy) >= 4
+    for t in busy:
+        near = [c for c in cycles if t - 3.0 <= c <= t + 3.0]
+        gaps = [b - a for a, b in zip(near, near[1:])]
+        assert len(near) >= 6.0 / period - 3, (t, near)
+        assert max(gaps) < 3 * period, (t, gaps)
+    # every advisory command was acknowledged; the vehicles heard the COLLISION
+    # reports and the ADS-B relay (what they did with it: test_tcas_encounters)
+    assert tcas["commands"] >= 4 and tcas["accepted"] == tcas["commands"] and tcas["failed"] == 0
+    assert tcas["collision_sent"] >= 2 and tcas["adsb_sent"] > 100

@@ -19,7 +19,7 @@ REFRESH_WALL = 0.5    # wall seconds between redraws / checks
 
 def fleet_key(c: MissionController) -> tuple:
     """What a reader of the plain lines wants to hear about when it changes."""
-    return (tuple((a.name, a.status.value, a.task, c.tcas.in_resolution(a.spec.sysid))
+    return (tuple((a.name, a.status.value, a.task, c.in_resolution(a.spec.sysid))
                   for a in c.state.aircraft.values()),
             tuple((t.name, t.status.value, t.aircraft, t.next_lane, len(t.lanes))
                   for t in c.state.tasks.values()))
@@ -30,7 +30,7 @@ def fleet_line(c: MissionController) -> str:
     `  123.4s  fleet     red WORKING S1-S2 | ... || S1-S2 3/6 red | ...`."""
     parts = []
     for a in c.state.aircraft.values():
-        ra = " RA" if c.tcas.in_resolution(a.spec.sysid) else ""
+        ra = " RA" if c.in_resolution(a.spec.sysid) else ""
         parts.append(f"{a.name} {a.status.value}{' ' + a.task if a.task else ''}{ra}")
     tasks = [f"{t.name} {t.status.value} {t.next_lane}/{len(t.lanes)}"
              f"{' ' + t.aircraft if t.aircraft else ''}" for t in c.state.tasks.values()]
@@ -64,7 +64,7 @@ def rich_view(c: MissionController):
     latest = {r.name: r for r in c.advisories}
     for a in c.state.aircraft.values():
         v = c.vehicle(a)
-        ra = latest.get(a.name) if c.tcas.in_resolution(a.spec.sysid) else None
+        ra = latest.get(a.name) if c.in_resolution(a.spec.sysid) else None
         fleet.add_row(Text(a.name, style=_style(a.spec.color)),
                       str(a.spec.sysid), Text(a.status.value, style=style[a.status.value]),
                       a.task or "-", "-" if v.alt != v.alt else f"{v.alt:.0f}",

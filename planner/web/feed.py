@@ -48,7 +48,7 @@ def fleet_view(c: MissionController) -> dict[str, Any]:
     for ac in c.state.aircraft.values():
         v = c.vehicle(ac)
         ra = latest_advisory.get(ac.name)
-        active = ra is not None and c.tcas.in_resolution(ac.spec.sysid)
+        active = ra is not None and c.in_resolution(ac.spec.sysid)
         aircraft.append({
             "name": ac.name,
             "status": ac.status.value,
