@@ -43,7 +43,7 @@ def live(tmp_path_factory):
     procs = Processes()
     try:
         start_fleet(procs, mission, port, SPEEDUP)
-        rc, stdout, summary = run_planner(procs, MISSION, port, SPEEDUP, out, "--event", "120:kill:near")
+        rc, stdout, summary = run_planner(procs, MISSION, port, SPEEDUP, out, "--event", "90:kill:near")
     finally:
         procs.stop_all()
     assert rc == 0, stdout[-3000:]

@@ -47,7 +47,7 @@ class Forwarder:
         self.transport = await open_transport(self.url, self._from_station)
         if not self.url.startswith(("udpin:", "tcpin:")):
             self._peers.append(None)   # one fixed peer: the transport knows where
-        self.hub.subscribe(self._from_vehicle)
+        self.hub.tap(self._from_vehicle)
         return self
 
     def close(self) -> None:

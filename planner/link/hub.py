@@ -82,6 +82,7 @@ class Hub:
         self.routes: dict[int, Route] = {}
         self._parsers: dict[tuple[int, Address], MAV.MAVLink] = {}
         self._subscribers: list[Callable[[Any], None]] = []
+        self._taps: list[Callable[[Any], None]] = []
         self._active: list[tuple[Transaction, asyncio.Future]] = []
         self._last_sent: dict[int, float] = {}   # id(transaction) -> wall time it last sent
         self._ticker: asyncio.Task | None = None
@@ -117,6 +118,11 @@ class Hub:
             if not fut.done():
                 fut.cancel()
         self._active.clear()
+
+    def tap(self, callback: Callable[[Any], None]) -> None:
+        """`callback(msg)` for every authenticated frame heard, including
+        those addressed to another ground station (a forwarder relays them)."""
+        self._taps.append(callback)
 
     def subscribe(self, callback: Callable[[Any], None]) -> None:
         self._subscribers.append(callback)
@@ -173,6 +179,8 @@ class Hub:
                     self.routes[src] = Route(transport, address, now)
                 else:
                     route.last_heard = now
+            for tap in self._taps:
+                tap(msg)     # every vehicle frame, whoever it is for (--forward)
             if not self._for_us(msg):
                 # Another GCS's conversation with a vehicle (MAVLink routing
                 # forwards it to every link): never ours to answer or act on.

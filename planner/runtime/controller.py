@@ -194,8 +194,26 @@ class MissionController:
             if not first:
                 await self.clock.sleep(self.mission.launch_interval)
             first = False
+            await self._departure_clear(ac)
             await self._launch_with_retries(ac)
         self._initialised = True
+
+    async def _departure_clear(self, ac: Aircraft, limit: float = 60.0) -> None:
+        """Hold a take-off while an aircraft launched before it is still in the
+        air within 3 x DMOD of where it stands (a multirotor climbing over the
+        field): taking off under it would start with a conflict that a
+        vertical manoeuvre cannot solve while both hover. At most `limit`
+        mission seconds."""
+        v = self.vehicle(ac)
+        if v.airborne or not v.has_position:
+            return
+        radius = 3 * self.mission.tcas.dmod
+        end = self.now() + limit
+        while self.now() < end and any(
+                b is not ac and b.launched and self.vehicle(b).airborne
+                and math.hypot(self.vehicle(b).x - v.x, self.vehicle(b).y - v.y) < radius
+                for b in self.state.aircraft.values()):
+            await self.clock.sleep(0.5)
 
     async def _launch_with_retries(self, ac: Aircraft) -> None:
         """A bad link can defeat one launch (its upload or a command fails
