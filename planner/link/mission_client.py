@@ -234,7 +234,7 @@ class MissionUpload(_Transaction):
         if now < self.deadline:
             return []
         self.retries += 1
-        if now - self.progress_at > GIVE_UP:
+        if now - self.progress_at > GIVE_UP and self.retries > MAX_RETRIES:
             if self._all_sent:
                 return self._start_verify(
                     f"no final ACK after resending the last item for {GIVE_UP:.1f} s", now)
@@ -360,7 +360,7 @@ class MissionDownload(_Transaction):
         if self.done or now < self.deadline:
             return []
         self.retries += 1
-        if now - self.progress_at > GIVE_UP:
+        if now - self.progress_at > GIVE_UP and self.retries > MAX_RETRIES:
             self._finish(TransferOutcome(
                 TransferResult.TIMEOUT,
                 f"no answer for item {len(self.received)} for {GIVE_UP:.1f} s"

@@ -24,10 +24,13 @@ from .wire import MAV
 
 ACK_TIMEOUT = 0.5     # mission seconds before a PARAM_SET / READ is sent again
 QUIET_TIMEOUT = 1.0   # mission seconds of silence before missing indices are asked for
-MAX_RETRIES = 5
-# Give up after this long without progress (not after N resends: at 30 %
-# loss each way half the round trips fail, and a full list has hundreds).
-GIVE_UP = MAX_RETRIES * 1.0
+# Give up after GIVE_UP without progress and at least MAX_RETRIES resends
+# (not after N resends alone: at 30 % loss each way half the round trips
+# fail, and a full list has hundreds; nor after the time alone: at a high
+# speedup the hub's wall-time floor on resends leaves few in GIVE_UP).
+# 8 resends at 50 % round-trip loss fail 1 time in 500.
+MAX_RETRIES = 8
+GIVE_UP = 5.0
 READ_BATCH = 8        # missing indices asked for at once
 INT_TYPES = {MAV.MAV_PARAM_TYPE_UINT8, MAV.MAV_PARAM_TYPE_INT8, MAV.MAV_PARAM_TYPE_UINT16,
              MAV.MAV_PARAM_TYPE_INT16, MAV.MAV_PARAM_TYPE_UINT32, MAV.MAV_PARAM_TYPE_INT32}
@@ -155,7 +158,7 @@ class ParamList(_ParamTransaction):
         if self.done or now < self.deadline:
             return []
         self.retries += 1
-        if now - self.progress_at > GIVE_UP:
+        if now - self.progress_at > GIVE_UP and self.retries > MAX_RETRIES:
             if self.count is None:
                 self.outcome = ParamOutcome(ParamResult.TIMEOUT,
                                             f"no PARAM_VALUE for {GIVE_UP:.0f} s of PARAM_REQUEST_LIST")
@@ -201,7 +204,7 @@ class ParamRead(_ParamTransaction):
             return []
         self.retries += 1
         what = self.name or f"index {self.index}"
-        if now - self.progress_at > GIVE_UP:
+        if now - self.progress_at > GIVE_UP and self.retries > MAX_RETRIES:
             self.outcome = ParamOutcome(ParamResult.TIMEOUT, f"no PARAM_VALUE for {what} "
                                         f"after {self.retries - 1} requests")
             return []
@@ -242,7 +245,7 @@ class ParamSet(_ParamTransaction):
         if self.done or now < self.deadline:
             return []
         self.retries += 1
-        if now - self.progress_at > GIVE_UP:
+        if now - self.progress_at > GIVE_UP and self.retries > MAX_RETRIES:
             if self.last_seen is not None:
                 self.outcome = ParamOutcome(
                     ParamResult.REJECTED,
