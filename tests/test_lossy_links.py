@@ -137,6 +137,11 @@ def test_commands_survive_a_bad_link(seed):
                     assert rig.vehicle(sysid).ap.speed_override == speed
                 else:
                     assert out.result.name == "TIMEOUT" and "DO_CHANGE_SPEED" in str(out)
+                # A COMMAND_ACK names only the command, so a duplicated ACK of this
+                # one, still in flight, would pass for the answer to the next
+                # DO_CHANGE_SPEED: MAVLink cannot tell them apart, and no client
+                # can. Let the link drain first, as a GCS does between commands.
+                await asyncio.sleep(0.1)
             return accepted
     # 6 attempts at a 0.5 chance each fail 1 command in 60; a loaded machine
     # adds some: 2 of 12 may time out (cleanly, checked above), not more
