@@ -314,14 +314,22 @@ async def check_clear(ctx: Context) -> str:
     return "ACCEPTED, mission empty" + (" (home only)" if left else "")
 
 
+async def begin_upload(ctx: Context, count: int, from_zero: bool = False):
+    """Send MISSION_COUNT and return the vehicle's first item request; a
+    FAIL when it answers anything else (or, with `from_zero`, asks for an
+    item other than 0)."""
+    ctx.probe.send(count_msg(ctx, count))
+    req = await first_request(ctx)
+    if req is None or req.get_type() not in REQUESTS or (from_zero and req.seq != 0):
+        raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
+    return req
+
+
 async def check_out_of_sequence(ctx: Context) -> str:
     old, new = test_mission(ctx, 0), test_mission(ctx, 1)
     await put(ctx, old)
     probe = ctx.probe
-    probe.send(count_msg(ctx, len(new)))
-    req = await first_request(ctx)
-    if req is None or req.get_type() not in REQUESTS or req.seq != 0:
-        raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
+    await begin_upload(ctx, len(new), from_zero=True)
     probe.send(item_msg(ctx, new, 2))          # item 2 where item 0 was asked for
     ans = await next_answer(ctx)
     if ans is None:
@@ -351,10 +359,7 @@ async def check_duplicate_item(ctx: Context) -> str:
     await settle(ctx)
     probe = ctx.probe
     touch_mission(ctx, MISSION)
-    probe.send(count_msg(ctx, len(items)))
-    req = await first_request(ctx)
-    if req is None or req.get_type() not in REQUESTS or req.seq != 0:
-        raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
+    req = await begin_upload(ctx, len(items), from_zero=True)
     probe.send(item_msg(ctx, items, 0))
     req = await wait_request(ctx, items, 1)
     if req is None or req.get_type() not in REQUESTS or req.seq != 1:
@@ -426,10 +431,7 @@ async def check_cancel(ctx: Context) -> str:
     old, new = test_mission(ctx, 0), test_mission(ctx, 3)
     await put(ctx, old)
     probe = ctx.probe
-    probe.send(count_msg(ctx, len(new)))
-    req = await first_request(ctx)
-    if req is None or req.get_type() not in REQUESTS:
-        raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
+    await begin_upload(ctx, len(new))
     probe.send(item_msg(ctx, new, 0))
     await wait_request(ctx, new, 1)
     probe.send(MAV.MAVLink_mission_ack_message(probe.sysid, AUTOPILOT_COMPID,
@@ -444,10 +446,7 @@ async def check_silent_client(ctx: Context) -> str:
     old, new = test_mission(ctx, 0), test_mission(ctx, 3)
     await put(ctx, old)
     probe = ctx.probe
-    probe.send(count_msg(ctx, len(new)))
-    req = await first_request(ctx)
-    if req is None or req.get_type() not in REQUESTS:
-        raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
+    await begin_upload(ctx, len(new))
     probe.send(item_msg(ctx, new, 0))
     took, ack, asked = await _until_quiet(ctx, GIVE_UP_WAIT)
     if ack is not None and ack.type == MAV.MAV_MISSION_ACCEPTED:
@@ -462,10 +461,7 @@ async def check_second_gcs(ctx: Context) -> str:
     await settle(ctx)
     probe = ctx.probe
     touch_mission(ctx, MISSION)
-    probe.send(count_msg(ctx, len(mine)))
-    req = await first_request(ctx)
-    if req is None or req.get_type() not in REQUESTS:
-        raise CheckFailed(f"MISSION_COUNT answered {describe(req) if req else 'nothing'}")
+    req = await begin_upload(ctx, len(mine))
     mark = probe.mark()
     probe.send_second_gcs(count_msg(ctx, len(theirs)))
     other = await next_answer(ctx, gcs=SECOND_GCS_SYSID, timeout=2.0)
