@@ -402,7 +402,42 @@ class Tcas:
             urgent = min(mates, key=lambda j: self.pairs[(min(x, j), max(x, j))].tau)
             tau = self.pairs[(min(x, urgent), max(x, urgent))].tau
             out.advisories[x] = ResolutionAdvisory(x, man.sense, man.target, urgent, tau)
+        self._part_at_band_edge(g, senses, alt, manoeuvres, out)
         self.manoeuvres = manoeuvres
+
+    def _part_at_band_edge(self, g: "_Graph", senses: dict[int, int], alt: dict[int, float],
+                           manoeuvres: dict[int, _Manoeuvre], out: TcasDecision) -> None:
+        """Two of a stack going the same way whose lower (descending) met the
+        floor, or whose upper (climbing) met the ceiling, end less than ALIM
+        apart: the other one stops short, ALIM from it, when that is still on
+        its own side of where it is now (it backs off a little but does not
+        reverse); otherwise the pair is said to have no room."""
+        alim = self.s.alim
+        for _ in range(len(manoeuvres)):
+            moved = False
+            for upper, lower in g.edges:
+                su, sl = senses.get(upper), senses.get(lower)
+                if su != sl or su == 0 or upper not in manoeuvres or lower not in manoeuvres:
+                    continue
+                tu, tl = manoeuvres[upper].target, manoeuvres[lower].target
+                if tu - tl >= alim - 1e-6:
+                    continue
+                mover, need = (upper, tl + alim) if su < 0 else (lower, tu - alim)
+                here = alt.get(mover)
+                if here is None or (need - here) * su < -1e-6 or not (
+                        self.s.min_altitude <= need <= self.s.max_altitude):
+                    key = (min(upper, lower), max(upper, lower))
+                    if key not in out.no_room:
+                        out.no_room.append(key)
+                    continue
+                m = manoeuvres[mover]
+                manoeuvres[mover] = _Manoeuvre(m.sense, float(need), m.intruders, m.start_alt,
+                                               m.cycles, m.reported)
+                a = out.advisories[mover]
+                out.advisories[mover] = ResolutionAdvisory(mover, a.sense, float(need), a.intruder, a.tau)
+                moved = True
+            if not moved:
+                break
 
 
 def closest_approach(a: Track, b: Track) -> tuple[float, float, float]:

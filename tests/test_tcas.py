@@ -8,9 +8,10 @@ resolution per encounter, back to the planned altitude afterwards."""
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from planner.mission.model import TcasSettings
 from planner.tcas import Tcas, Threat, Track
@@ -232,6 +233,7 @@ class Flyer:
     log: list = field(default_factory=list)
 
 
+EXAMPLES = int(os.environ.get("MAVCOOP_FUZZ_EXAMPLES", "30"))
 AVOID_RATE = 5.0     # m/s: ArduPlane TECS_CLMB_MAX and TECS_SINK_MAX defaults (the SITL too)
 
 
@@ -314,7 +316,7 @@ def check_properties(flyers, losses, decisions, two: bool, stacks: bool = False)
         assert abs(f.z - f.planned) < 0.5, f"sysid {f.sysid} at {f.z:.1f}, planned {f.planned}"
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=2 * EXAMPLES, deadline=None)
 @given(angle=st.floats(0, 180), speed_a=st.floats(8, 22), speed_b=st.floats(8, 22),
        miss=st.floats(0, 8), dz0=st.floats(-12, 12), climb=st.sampled_from([0.0, 0.0, 1.5, -1.5]))
 def test_two_aircraft_encounters_are_resolved_without_loss_reversal_or_oscillation(
@@ -334,7 +336,9 @@ def test_the_closed_loop_encounter_is_real_without_tcas():
     assert fly([a, b], 40.0)[0] == []
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=EXAMPLES, deadline=None)
+# found by CI: the lowest of a descending pair met the floor 12.5 m under the other
+@example(n=5, radius=222.0, alts=[70.0] * 5, speeds=[10.0, 10.0, 12.0, 12.0, 16.0], spin=0.0)
 @given(n=st.integers(3, 5), radius=st.floats(200, 400), alts=st.lists(st.floats(70, 90), min_size=5, max_size=5),
        speeds=st.lists(st.floats(10, 20), min_size=5, max_size=5), spin=st.floats(0, 360))
 def test_converging_fleets_keep_complementary_senses_and_return(n, radius, alts, speeds, spin):
