@@ -48,6 +48,13 @@ TEMPERATURE_MINIMAX = 0.15
 # Ruin and recreate skips each place with this probability when putting a
 # task back (the "blinks" of SISR, Christiaens & Vanden Berghe 2020).
 BLINK = 0.02
+# Plans longer than this are priced with array operations in _stats.
+STATS_ARRAYS_FROM = 24
+# relocate screens this many runs of a plan at a time with arrays, and only
+# tries the moves the screen cannot rule out by this margin (a move must win
+# 1e-7 s; the screen's roundings are far smaller).
+SCREEN_RUNS = 16
+SCREEN_SLACK = 5e-8
 
 
 class FleetSearch:
@@ -96,7 +103,12 @@ class FleetSearch:
         vi = np.array([caps.index(v.capabilities) for v in vehicles], int)
         self.able = table[wi[:, None], vi[None, :]].reshape(self.nw, self.nv)
         self.dmT = np.ascontiguousarray(self.dm.T)                          # (W+1, W+V)
+        # aircraft-major copies: stage 1 reads one aircraft's row at a time
+        self.wtimeT = np.ascontiguousarray(self.wtime.T)                    # (V, W)
+        self.ableT = np.ascontiguousarray(self.able.T)                      # (V, W)
+        self.homeT = np.ascontiguousarray(self.home_s[:self.nw].T)          # (V, W)
         self.able_all = self.able.all(axis=1).tolist()    # tasks any aircraft can do
+        self.length, self.dur = length, dur
         self.length_l, self.dur_l = length.tolist(), dur.tolist()
         # the same as Python lists, for the per-plan loops
         self.dm_l = self.dm.tolist()
@@ -169,17 +181,28 @@ class FleetSearch:
         metre, valid)."""
         if self.near_in is None:
             return (np.arange(len(self.Frid)), self._flat(), self.Frid, self.Finv, self.Fvalid)
-        idx = np.concatenate([self.slot_of[self.near_in[first]] + 1,
-                              self.slot_of[self.near_out[last]],
-                              self.off, self.off + self.lens])
+        idx = self._near_slots(first, last)
         fi, ff = self.Fi[:, idx], self.Ff[:, idx]
         return (idx, (fi[0], fi[1], ff[0], ff[1], ff[2]), self.Frid[idx],
                 self.Finv[idx], self.Fvalid[idx])
 
-    def _stats(self, r: int, seq: Sequence[int]) -> tuple[float, float, float, tuple[list, ...]]:
+    def _near_slots(self, first, last) -> np.ndarray:
+        """The granular candidate slots of _candidates, for one run (ints)
+        or one row per run (arrays of first and last tasks)."""
+        ends = [self.off, self.off + self.lens]
+        if np.ndim(first):
+            ends = [np.broadcast_to(e, (len(first), self.nv)) for e in ends]
+        return np.concatenate([self.slot_of[self.near_in[first]] + 1,
+                               self.slot_of[self.near_out[last]], *ends], axis=-1)
+
+    def _stats(self, r: int, seq: Sequence[int]) -> tuple[float, float, float, tuple[Sequence, ...]]:
         """Time, urgency sum, trip home and insertion places of plan ``seq``
         for vehicle ``r``: place k means "before the k-th task". Plain
-        Python: plans are short, and array calls cost more than they save."""
+        Python for short plans (array calls cost more than they save),
+        arrays for long ones; both add in the same order, so the same
+        plan gets the same figures to the last bit."""
+        if len(seq) > STATS_ARRAYS_FROM:
+            return self._stats_arrays(r, seq)
         s = self.speed_l[r]
         dm, wt, prio = self.dm_l, self.wtime_l, self.prio_l
         node = self.nw + r
@@ -204,6 +227,28 @@ class FleetSearch:
         nxt = list(seq) + [self.nw]
         back = self.home_l[node][r]
         return t, u, back, (prev, nxt, old, dprev, psuf)
+
+    def _stats_arrays(self, r: int, seq: Sequence[int]) -> tuple[float, float, float, tuple[np.ndarray, ...]]:
+        """_stats for a long plan: one gather per quantity, cumulative sums
+        in flight order (the loop's order, so its roundings too)."""
+        sq = np.asarray(seq, int)
+        n = len(sq)
+        prev = np.empty(n + 1, int)
+        prev[0] = self.nw + r
+        prev[1:] = sq
+        nxt = np.empty(n + 1, int)
+        nxt[:n] = sq
+        nxt[n] = self.nw
+        old = np.zeros(n + 1)
+        old[:n] = self.dm[prev[:n], sq] / self.speed_l[r]
+        done = np.cumsum(old[:n] + self.wtime[sq, r])
+        dprev = np.zeros(n + 1)
+        dprev[1:] = done
+        p = self.prio[sq]
+        psuf = np.zeros(n + 1)
+        psuf[:n] = np.cumsum(p[::-1])[::-1]
+        u = float(np.cumsum(p * done)[-1])
+        return float(done[-1]), u, self.home_l[int(sq[-1])][r], (prev, nxt, old, dprev, psuf)
 
     def _refresh(self, r: int) -> None:
         """Recompute aircraft ``r``'s totals and rewrite its places."""
@@ -278,77 +323,71 @@ class FleetSearch:
 
     # -- stage 1: regret-2 insertion ----------------------------------------
     def _best_in_route(self, J: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """CostInsertTaskToPlan for tasks J into plan r: best (time added,
-        urgency added, place)."""
+        """CostInsertTaskToPlan for tasks J (ascending) into plan r: best
+        (time added, urgency added, place). Tables are read place by place
+        along aircraft-major rows, so each gather walks memory forwards."""
         o, n = self.off_l[r], len(self.routes[r]) + 1
-        places = tuple(a[o:o + n][None, :] for a in self._flat())
-        prev, nxt, old, dprev, psuf = places
+        prev, nxt, old, dprev, psuf = (x[o:o + n][:, None] for x in self._flat())
         s = self.speed[r]
-        Jc = J[:, None]
-        d_in = self.dm[prev, Jc] / s
-        wt = self.wtime[Jc, r]
-        delta = d_in + wt + (self.dm[Jc, nxt] / s - old)
-        back = np.where(nxt != self.nw, self.ret[r], self.home_s[Jc, r])
-        ok = self.able[Jc, r] & (self.T[r] + delta + back <= self.endur[r] + _EPS)
+        d_in = self.dm[prev, J] / s
+        wt = self.wtimeT[r, J]
+        delta = d_in + wt + (self.dmT[nxt, J] / s - old)
+        back = np.where(nxt != self.nw, self.ret[r], self.homeT[r, J])
+        ok = self.ableT[r, J] & (self.T[r] + delta + back <= self.endur[r] + _EPS)
         if self.kappa:
-            urg = np.where(ok, self.prio[Jc] * (dprev + d_in + wt) + delta * psuf, 0.0)
+            urg = np.where(ok, self.prio[J] * (dprev + d_in + wt) + delta * psuf, 0.0)
         else:
             urg = np.zeros_like(delta)
         delta = np.where(ok, delta, np.inf)
-        pos = np.argmin(delta + self.kappa * urg, axis=1)
+        pos = np.argmin(delta + self.kappa * urg, axis=0)
         idx = np.arange(len(J))
-        return delta[idx, pos], urg[idx, pos], pos
+        return delta[pos, idx], urg[pos, idx], pos
 
     def _update_best(self, J: np.ndarray, r: int, p: int, D: np.ndarray,
                      G: np.ndarray, P: np.ndarray) -> None:
-        """Plan r just got a task at place p: refresh column r of the best
-        insertions of tasks J. With no urgency and no endurance limit only
-        the two new places (either side of the new task) can be better than
-        a task's old best, unless that old best was the place just split."""
+        """Plan r just got a task at place p: refresh row r of the best
+        insertions (aircraft x task) of tasks J. With no urgency and no
+        endurance limit only the two new places (either side of the new
+        task) can be better than a task's old best, unless that old best
+        was the place just split."""
         if self.kappa or self.bounded:
-            D[J, r], G[J, r], P[J, r] = self._best_in_route(J, r)
+            D[r, J], G[r, J], P[r, J] = self._best_in_route(J, r)
             return
         o = self.off_l[r]
-        two = tuple(a[o + p:o + p + 2][None, :] for a in self._flat())
-        d2 = self._insert_delta(J[:, None], r, two)
-        old_p = P[J, r]
+        prev, nxt, old = (x[o + p:o + p + 2][:, None] for x in self._flat()[:3])
+        s = self.speed[r]
+        d2 = (self.dm[prev, J] + self.dmT[nxt, J]) / s + self.wtimeT[r, J] - old
+        d2 = np.where(self.ableT[r, J], d2, np.inf)
+        Dr, old_p = D[r, J], P[r, J]
         keep = old_p != p
         moved = old_p + (old_p > p)           # old places after p shift by one
-        pick = np.argmin(d2, axis=1)
-        dn = d2[np.arange(len(J)), pick]
-        better = dn < D[J, r]
-        tie = (dn == D[J, r]) & (p + pick < moved)
+        pick = (d2[1] < d2[0]).astype(int)    # the first of the two on a tie
+        dn = np.where(pick == 1, d2[1], d2[0])
+        better = dn < Dr
+        tie = (dn == Dr) & (p + pick < moved)
         take = better | tie | ~keep
-        D[J, r] = np.where(take, dn, D[J, r])
-        P[J, r] = np.where(take, p + pick, moved)
+        D[r, J] = np.where(take, dn, Dr)
+        P[r, J] = np.where(take, p + pick, moved)
         split = J[~keep]
         if len(split):
-            D[split, r], G[split, r], P[split, r] = self._best_in_route(split, r)
-
-    def _insert_delta(self, Jc: np.ndarray, r: int, places: tuple[np.ndarray, ...]) -> np.ndarray:
-        """Time added by each task of Jc (a column) at each of ``places`` of
-        plan r, inf where the aircraft cannot do it (no endurance check)."""
-        prev, nxt = places[0], places[1]
-        s = self.speed[r]
-        delta = (self.dm[prev, Jc] + self.dm[Jc, nxt]) / s + self.wtime[Jc, r] - places[2]
-        return np.where(self.able[Jc, r], delta, np.inf)
+            D[r, split], G[r, split], P[r, split] = self._best_in_route(split, r)
 
     def insert_all(self) -> None:
         """Regret-2 insertion: the task whose best plan beats its second best
         by most goes in first (a task only one aircraft can take: infinite
         regret); ties to the cheaper insertion, then input order. The best
         two scores of each task are kept and only recomputed for tasks the
-        last insertion may have changed."""
+        last insertion may have changed. Score tables are aircraft x task."""
         nw, nv = self.nw, self.nv
-        D = np.full((nw, nv), np.inf)
-        G = np.zeros((nw, nv))
-        P = np.zeros((nw, nv), int)
+        D = np.full((nv, nw), np.inf)
+        G = np.zeros((nv, nw))
+        P = np.zeros((nv, nw), int)
         every = np.arange(nw)
         for r in range(nv):
-            D[:, r], G[:, r], P[:, r] = self._best_in_route(every, r)
+            D[r], G[r], P[r] = self._best_in_route(every, r)
         alive = np.ones(nw, bool)
         m = self.T.max(initial=0.0)
-        sc = self._insert_scores(D, G, self.T[None, :])
+        sc = self._insert_scores(D, G, self.T[:, None])
         b1, b2 = _two_smallest(sc)
         while alive.any():
             with np.errstate(invalid="ignore"):
@@ -361,29 +400,29 @@ class FleetSearch:
             if len(top) > 1:
                 top = top[b1[top] == b1[top].min()]
             j = int(top[0])
-            r = int(np.argmin(sc[j]))
-            self.routes[r].insert(int(P[j, r]), j)
+            r = int(np.argmin(sc[:, j]))
+            self.routes[r].insert(int(P[r, j]), j)
             self._refresh(r)
             alive[j] = False
             b1[j] = b2[j] = np.inf
-            left = np.flatnonzero(alive & self.able[:, r])
+            left = np.flatnonzero(alive & self.ableT[r])
             if len(left):
-                self._update_best(left, r, int(P[j, r]), D, G, P)
+                self._update_best(left, r, int(P[r, j]), D, G, P)
             m_new = self.T.max(initial=0.0)
             if self.minimax and m_new != m:     # makespan moved: every score changes
                 m = m_new
                 rows = np.flatnonzero(alive)
-                sc[rows] = self._insert_scores(D[rows], G[rows], self.T[None, :])
-                b1[rows], b2[rows] = _two_smallest(sc[rows])
+                sc[:, rows] = self._insert_scores(D[:, rows], G[:, rows], self.T[:, None])
+                b1[rows], b2[rows] = _two_smallest(sc[:, rows])
                 continue
             if not len(left):
                 continue
-            old = sc[left, r]
-            new = self._insert_scores(D[left, r], G[left, r], self.T[r])
-            sc[left, r] = new
+            old = sc[r, left]
+            new = self._insert_scores(D[r, left], G[r, left], self.T[r])
+            sc[r, left] = new
             hit = left[(old <= b2[left]) | (new <= b2[left])]
             if len(hit):
-                b1[hit], b2[hit] = _two_smallest(sc[hit])
+                b1[hit], b2[hit] = _two_smallest(sc[:, hit])
 
     # -- stage 2: local search -------------------------------------------------
     def local_search(self, max_moves: int, max_sweeps: int, plans: set[int] | None = None) -> None:
@@ -411,6 +450,7 @@ class FleetSearch:
         moves = 0
         if self.kappa:
             seg_lengths = (1,)
+        screen = not self.kappa     # urgency moves every done time: no cheap bound
         look = {j for r in (range(self.nv) if plans is None else plans) for j in self.routes[r]}
         sweeps = 0
         while look and moves < max_moves and sweeps < max_sweeps:
@@ -420,16 +460,26 @@ class FleetSearch:
                 for a in range(self.nv):
                     route = self.routes[a]
                     i = 0
+                    maybe: dict[int, bool] = {}     # screened runs, valid until a move
                     while i + k <= len(route) and moves < max_moves:
                         if route[i] not in look:
                             i += 1
                             continue
+                        if screen:
+                            if i not in maybe:
+                                starts = [x for x in range(i, len(route) - k + 1)
+                                          if route[x] in look][:SCREEN_RUNS]
+                                maybe = dict(zip(starts, self._screen(a, np.array(starts), k).tolist()))
+                            if not maybe[i]:
+                                i += 1
+                                continue
                         seg = route[i:i + k]
                         moved = self._try_move(a, i, k)
                         if moved is None:
                             i += 1
                             continue
                         moves += 1
+                        maybe = {}
                         b, p = moved
                         route = self.routes[a]
                         again.update(seg)
@@ -438,6 +488,53 @@ class FleetSearch:
                         look.update(again)
             look = again
         return moves
+
+    def _screen(self, a: int, starts: np.ndarray, k: int) -> np.ndarray:
+        """For the runs of ``k`` tasks at indices ``starts`` of plan ``a``,
+        all at once: could _try_move find an improving move? False only
+        where it surely cannot (so skipping the call changes nothing): no
+        place at least SCREEN_SLACK better than the run's current one,
+        endurance left out (it only forbids). MINISUM: a move helps iff it
+        adds less time than it saves. MINIMAX: unless the run leaves the
+        plan that sets the makespan (then always "maybe"), the makespan
+        rises by at least what the receiving plan grows past it (by
+        ``added`` when that plan is the makespan's own), and the tie-break
+        term changes by MINIMAX_TIE x (added - saved)."""
+        top = int(np.argmax(self.T))
+        if self.minimax and a == top:
+            return np.ones(len(starts), bool)
+        sq = np.asarray(self.routes[a], int)
+        o, s = self.off_l[a], self.speed_l[a]
+        runs = [sq[starts + t] for t in range(k)]
+        first, last = runs[0], runs[-1]
+        inner = np.zeros(len(starts))
+        for x, y in zip(runs, runs[1:]):
+            inner += self.dm[x, y]
+        body = inner / s + sum(self.wtime[x, a] for x in runs)
+        metres = inner + sum(self.length[x] for x in runs)
+        dur = sum(self.dur[x] for x in runs)
+        before = np.where(starts > 0, sq[np.maximum(starts - 1, 0)], self.nw + a)
+        after = np.where(starts + k < len(sq), sq[np.minimum(starts + k, len(sq) - 1)], self.nw)
+        gain = self.Ff[0, o + starts] + body + self.Ff[0, o + starts + k] - self.dm[before, after] / s
+        if self.near_in is None:
+            idx = np.broadcast_to(np.arange(len(self.Frid)), (len(starts), len(self.Frid)))
+        else:
+            idx = self._near_slots(first, last)
+        prev, nxt, old = self.Fi[0, idx], self.Fi[1, idx], self.Ff[0, idx]
+        rid, inv = self.Frid[idx], self.Finv[idx]
+        delta = (self.dmT[first[:, None], prev] * inv
+                 + (self.dm[last[:, None], nxt] + metres[:, None]) * inv + (dur[:, None] - old))
+        at = (o + starts)[:, None]
+        ok = self.Fvalid[idx] & ((idx < at) | (idx > at + k))
+        for x in runs:
+            ok &= self.able[x[:, None], rid]
+        if self.minimax:
+            first_t = self.T[top]
+            grown = self.T[rid] + delta - np.where(rid == a, gain[:, None], 0.0)
+            rise = np.where(rid == top, delta, np.maximum(grown - first_t, 0.0))
+            bound = MINIMAX_TIE * (delta - gain[:, None]) + rise
+            return np.where(ok, bound, np.inf).min(axis=1) < -SCREEN_SLACK
+        return gain - np.where(ok, delta, np.inf).min(axis=1) > SCREEN_SLACK
 
     def _try_move(self, a: int, i: int, k: int) -> tuple[int, int] | None:
         """Best place in the fleet for the run of ``k`` tasks at index ``i``
@@ -740,8 +837,8 @@ def default_search_rounds(n_vehicles: int, n_works: int) -> int:
 
 
 def _two_smallest(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Row-wise smallest and second smallest (inf when a row has one)."""
-    if a.shape[1] >= 2:
-        two = np.partition(a, 1, axis=1)
-        return two[:, 0].copy(), two[:, 1].copy()
-    return a[:, 0].copy(), np.full(a.shape[0], np.inf)
+    """Column-wise smallest and second smallest (inf when a column has one)."""
+    if a.shape[0] >= 2:
+        two = np.partition(a, 1, axis=0)
+        return two[0].copy(), two[1].copy()
+    return a[0].copy(), np.full(a.shape[1], np.inf)

@@ -51,8 +51,8 @@ def check_books(search: FleetSearch, vs, ws) -> None:
             assert t + back <= v.endurance + 1e-6
         o, n = search.off_l[r], len(seq) + 1
         _, _, _, places = search._stats(r, seq)
-        assert search.Fi[0, o:o + n].tolist() == places[0]
-        assert search.Fi[1, o:o + n].tolist() == places[1]
+        assert search.Fi[0, o:o + n].tolist() == list(places[0])
+        assert search.Fi[1, o:o + n].tolist() == list(places[1])
         assert search.Ff[0, o:o + n] == pytest.approx(places[2])
         assert search.Fvalid[o:o + n].all() and not search.Fvalid[o + n:o + int(search.cap[r])].any()
         assert [int(search.slot_of[j]) for j in seq] == list(range(o, o + n - 1))
