@@ -53,7 +53,7 @@ STATS_ARRAYS_FROM = 24
 # relocate screens this many runs of a plan at a time with arrays, and only
 # tries the moves the screen cannot rule out by this margin (a move must win
 # 1e-7 s; the screen's roundings are far smaller).
-SCREEN_RUNS = 16
+SCREEN_RUNS = 32
 SCREEN_SLACK = 5e-8
 
 
@@ -125,12 +125,15 @@ class FleetSearch:
         self.U = np.zeros(self.nv)          # Σ p · done (urgency term, unscaled)
         self.ret = np.zeros(self.nv)        # flight home after the last task
         self.near_in = self.near_out = None
+        self._ends_cache: np.ndarray | None = None
         if self.nw > GRANULAR_FROM:
             k = GRANULAR_K
             exits = self.dm[:self.nw, :self.nw].copy()
             np.fill_diagonal(exits, np.inf)
-            self.near_in = np.argpartition(exits, k, axis=0)[:k].T.copy()   # exit near j's entry
-            self.near_out = np.argpartition(exits, k, axis=1)[:, :k].copy()  # entry near j's exit
+            entries = self.dmT[:self.nw, :self.nw].copy()   # the same, one row per entry
+            np.fill_diagonal(entries, np.inf)
+            self.near_in = np.argpartition(entries, k, axis=1)[:, :k].copy()  # exit near j's entry
+            self.near_out = np.argpartition(exits, k, axis=1)[:, :k].copy()   # entry near j's exit
         self._layout([1] * self.nv)
         for r in range(self.nv):
             self._refresh(r)
@@ -168,6 +171,7 @@ class FleetSearch:
         self.Fvalid[o + n:o + int(self.cap[r])] = False
         self.slot_of[self.routes[r]] = np.arange(o, o + n - 1)
         self.lens[r] = n - 1
+        self._ends_cache = None
 
     def _flat(self) -> tuple[np.ndarray, ...]:
         return (self.Fi[0], self.Fi[1], self.Ff[0], self.Ff[1], self.Ff[2])
@@ -186,14 +190,20 @@ class FleetSearch:
         return (idx, (fi[0], fi[1], ff[0], ff[1], ff[2]), self.Frid[idx],
                 self.Finv[idx], self.Fvalid[idx])
 
-    def _near_slots(self, first, last) -> np.ndarray:
-        """The granular candidate slots of _candidates, for one run (ints)
-        or one row per run (arrays of first and last tasks)."""
-        ends = [self.off, self.off + self.lens]
-        if np.ndim(first):
-            ends = [np.broadcast_to(e, (len(first), self.nv)) for e in ends]
+    def _near_slots(self, first: int, last: int) -> np.ndarray:
+        """The granular candidate slots of _candidates for one run (an
+        empty plan's place twice: ruin and recreate's blinks draw one
+        number per slot, so the list keeps its length)."""
         return np.concatenate([self.slot_of[self.near_in[first]] + 1,
-                               self.slot_of[self.near_out[last]], *ends], axis=-1)
+                               self.slot_of[self.near_out[last]], self.off, self.off + self.lens])
+
+    def _ends(self) -> np.ndarray:
+        """Every plan's first place and, if it has tasks, its last (an
+        empty plan's only place once), for the screen: the same for every
+        run, cached until a plan changes."""
+        if self._ends_cache is None:
+            self._ends_cache = np.concatenate([self.off, (self.off + self.lens)[self.lens > 0]])
+        return self._ends_cache
 
     def _stats(self, r: int, seq: Sequence[int]) -> tuple[float, float, float, tuple[Sequence, ...]]:
         """Time, urgency sum, trip home and insertion places of plan ``seq``
@@ -289,9 +299,7 @@ class FleetSearch:
                       + sum(self.length_l[j] for j in seg))
             dur = sum(self.dur_l[j] for j in seg)
             able_all = all(self.able_all[j] for j in seg)
-        # rows of dmT / dm are contiguous: one cache-friendly gather each
-        d_in = self.dmT[first, prev] * inv
-        delta = d_in + (self.dm[last, nxt] + metres) * inv + (dur - old)
+        delta = self._added(first, last, metres, dur, prev, nxt, old, inv)
         ok = valid
         if not able_all:
             able = self.able[first] if len(seg) == 1 else self.able[seg].all(axis=0)
@@ -303,6 +311,13 @@ class FleetSearch:
             return np.where(ok, delta, np.inf), 0.0
         urg = self.prio[first] * (dprev + delta + old - self.dm[last, nxt] * inv) + delta * psuf
         return np.where(ok, delta, np.inf), np.where(ok, urg, 0.0)
+
+    def _added(self, first, last, metres, dur, prev, nxt, old, inv):
+        """Seconds a run (first and last task, metres flown and seconds of
+        work inside it) adds at places (node before, task after, their
+        leg's seconds, aircraft's seconds per metre); broadcasts. Rows of
+        dmT / dm are contiguous: one cache-friendly gather each."""
+        return self.dmT[first, prev] * inv + (self.dm[last, nxt] + metres) * inv + (dur - old)
 
     # -- costs --------------------------------------------------------------
     def cost(self) -> float:
@@ -368,7 +383,9 @@ class FleetSearch:
         take = better | tie | ~keep
         D[r, J] = np.where(take, dn, Dr)
         P[r, J] = np.where(take, p + pick, moved)
-        split = J[~keep]
+        # a split best that a new place matches is still the best: every
+        # other place cost at least as much, and those before p more
+        split = J[~keep & (dn > Dr)]
         if len(split):
             D[r, split], G[r, split], P[r, split] = self._best_in_route(split, r)
 
@@ -516,25 +533,29 @@ class FleetSearch:
         before = np.where(starts > 0, sq[np.maximum(starts - 1, 0)], self.nw + a)
         after = np.where(starts + k < len(sq), sq[np.minimum(starts + k, len(sq) - 1)], self.nw)
         gain = self.Ff[0, o + starts] + body + self.Ff[0, o + starts + k] - self.dm[before, after] / s
-        if self.near_in is None:
-            idx = np.broadcast_to(np.arange(len(self.Frid)), (len(starts), len(self.Frid)))
-        else:
-            idx = self._near_slots(first, last)
-        prev, nxt, old = self.Fi[0, idx], self.Fi[1, idx], self.Ff[0, idx]
-        rid, inv = self.Frid[idx], self.Finv[idx]
-        delta = (self.dmT[first[:, None], prev] * inv
-                 + (self.dm[last[:, None], nxt] + metres[:, None]) * inv + (dur[:, None] - old))
         at = (o + starts)[:, None]
-        ok = self.Fvalid[idx] & ((idx < at) | (idx > at + k))
-        for x in runs:
-            ok &= self.able[x[:, None], rid]
-        if self.minimax:
-            first_t = self.T[top]
-            grown = self.T[rid] + delta - np.where(rid == a, gain[:, None], 0.0)
-            rise = np.where(rid == top, delta, np.maximum(grown - first_t, 0.0))
-            bound = MINIMAX_TIE * (delta - gain[:, None]) + rise
-            return np.where(ok, bound, np.inf).min(axis=1) < -SCREEN_SLACK
-        return gain - np.where(ok, delta, np.inf).min(axis=1) > SCREEN_SLACK
+        if self.near_in is None:
+            groups = [np.arange(len(self.Frid))[None, :]]
+        else:    # the near places of each run, then the ends every run shares
+            groups = [np.concatenate([self.slot_of[self.near_in[first]] + 1,
+                                      self.slot_of[self.near_out[last]]], axis=1),
+                      self._ends()[None, :]]
+        least = np.full(len(starts), np.inf)
+        for idx in groups:
+            rid = self.Frid[idx]
+            delta = self._added(first[:, None], last[:, None], metres[:, None], dur[:, None],
+                                self.Fi[0, idx], self.Fi[1, idx], self.Ff[0, idx], self.Finv[idx])
+            ok = self.Fvalid[idx] & ((idx < at) | (idx > at + k))
+            for x in runs:
+                ok = ok & self.ableT[rid, x[:, None]]
+            if self.minimax:
+                grown = self.T[rid] + delta - np.where(rid == a, gain[:, None], 0.0)
+                rise = np.where(rid == top, delta, np.maximum(grown - self.T[top], 0.0))
+                delta = MINIMAX_TIE * (delta - gain[:, None]) + rise
+            else:
+                delta = delta - gain[:, None]
+            least = np.minimum(least, np.where(ok, delta, np.inf).min(axis=1))
+        return least < -SCREEN_SLACK
 
     def _try_move(self, a: int, i: int, k: int) -> tuple[int, int] | None:
         """Best place in the fleet for the run of ``k`` tasks at index ``i``
