@@ -83,12 +83,10 @@ class FleetSearch:
         # one more column, "nothing next", 0 m from anywhere: the end of a
         # plan is priced like any other place
         self.dm = np.zeros((self.nw + self.nv, self.nw + 1))
-        self.dm[:, :self.nw] = np.hypot(src[:, None, 0] - entry[None, :, 0],
-                                        src[:, None, 1] - entry[None, :, 1])  # (W+V, W+1)
+        self.dm[:, :self.nw] = _distances(src, entry)                      # (W+V, W+1)
         # seconds from each task's exit (or the start, for an empty plan) home
         self.home_s = np.where(has_home[None, :],
-                               np.hypot(src[:, None, 0] - home[None, :, 0],
-                                        src[:, None, 1] - home[None, :, 1]), 0.0)
+                               _distances(src, home), 0.0)
         self.home_s = self.home_s / self.speed[None, :]                   # (W+V, V)
         self.prio = np.array([w.priority for w in works], float)
         length = np.array([w.length for w in works], float)
@@ -345,17 +343,20 @@ class FleetSearch:
         prev, nxt, old, dprev, psuf = (x[o:o + n][:, None] for x in self._flat())
         s = self.speed[r]
         d_in = self.dm[prev, J] / s
-        wt = self.wtimeT[r, J]
+        wt = self.wtimeT[r][J]
         delta = d_in + wt + (self.dmT[nxt, J] / s - old)
-        back = np.where(nxt != self.nw, self.ret[r], self.homeT[r, J])
-        ok = self.ableT[r, J] & (self.T[r] + delta + back <= self.endur[r] + _EPS)
-        if self.kappa:
-            urg = np.where(ok, self.prio[J] * (dprev + d_in + wt) + delta * psuf, 0.0)
-        else:
-            urg = np.zeros_like(delta)
+        ok = self.ableT[r][J]
+        if np.isfinite(self.endur[r]):
+            back = np.where(nxt != self.nw, self.ret[r], self.homeT[r][J])
+            ok = ok & (self.T[r] + delta + back <= self.endur[r] + _EPS)
+        idx = np.arange(len(J))
+        if not self.kappa:
+            delta = np.where(ok, delta, np.inf)
+            pos = np.argmin(delta, axis=0)
+            return delta[pos, idx], np.zeros(len(J)), pos
+        urg = np.where(ok, self.prio[J] * (dprev + d_in + wt) + delta * psuf, 0.0)
         delta = np.where(ok, delta, np.inf)
         pos = np.argmin(delta + self.kappa * urg, axis=0)
-        idx = np.arange(len(J))
         return delta[pos, idx], urg[pos, idx], pos
 
     def _update_best(self, J: np.ndarray, r: int, p: int, D: np.ndarray,
@@ -371,9 +372,10 @@ class FleetSearch:
         o = self.off_l[r]
         prev, nxt, old = (x[o + p:o + p + 2][:, None] for x in self._flat()[:3])
         s = self.speed[r]
-        d2 = (self.dm[prev, J] + self.dmT[nxt, J]) / s + self.wtimeT[r, J] - old
-        d2 = np.where(self.ableT[r, J], d2, np.inf)
-        Dr, old_p = D[r, J], P[r, J]
+        d2 = (self.dm[prev, J] + self.dmT[nxt, J]) / s + self.wtimeT[r][J] - old
+        d2 = np.where(self.ableT[r][J], d2, np.inf)
+        Drow, Prow = D[r], P[r]               # row views: plain gathers are faster
+        Dr, old_p = Drow[J], Prow[J]
         keep = old_p != p
         moved = old_p + (old_p > p)           # old places after p shift by one
         pick = (d2[1] < d2[0]).astype(int)    # the first of the two on a tie
@@ -381,13 +383,13 @@ class FleetSearch:
         better = dn < Dr
         tie = (dn == Dr) & (p + pick < moved)
         take = better | tie | ~keep
-        D[r, J] = np.where(take, dn, Dr)
-        P[r, J] = np.where(take, p + pick, moved)
+        Drow[J] = np.where(take, dn, Dr)
+        Prow[J] = np.where(take, p + pick, moved)
         # a split best that a new place matches is still the best: every
         # other place cost at least as much, and those before p more
         split = J[~keep & (dn > Dr)]
         if len(split):
-            D[r, split], G[r, split], P[r, split] = self._best_in_route(split, r)
+            Drow[split], G[r][split], Prow[split] = self._best_in_route(split, r)
 
     def insert_all(self) -> None:
         """Regret-2 insertion: the task whose best plan beats its second best
@@ -434,9 +436,9 @@ class FleetSearch:
                 continue
             if not len(left):
                 continue
-            old = sc[r, left]
-            new = self._insert_scores(D[r, left], G[r, left], self.T[r])
-            sc[r, left] = new
+            old = sc[r][left]
+            new = self._insert_scores(D[r][left], G[r][left], self.T[r])
+            sc[r][left] = new
             hit = left[(old <= b2[left]) | (new <= b2[left])]
             if len(hit):
                 b1[hit], b2[hit] = _two_smallest(sc[:, hit])
@@ -840,7 +842,7 @@ class FleetSearch:
         """For each task, its ``k`` nearest other tasks (entry to entry)."""
         k = min(k, self.nw - 1)
         e = self.entry
-        d = np.hypot(e[:, None, 0] - e[None, :, 0], e[:, None, 1] - e[None, :, 1])
+        d = _distances(e, e)
         np.fill_diagonal(d, np.inf)
         idx = np.argpartition(d, k - 1, axis=1)[:, :k] if k < self.nw - 1 else np.argsort(d, axis=1)[:, :k]
         rows = np.arange(self.nw)[:, None]
@@ -855,6 +857,18 @@ def default_search_rounds(n_vehicles: int, n_works: int) -> int:
     1000 tasks must stay under a second)."""
     n = max(1, n_works)
     return int(min(25 * n, 1000, 300_000 / n ** 1.5))
+
+
+def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Metres from each point of ``a`` to each of ``b`` (rows of x, y), in
+    place on one buffer: np.hypot's overflow-safe scaling costs three times
+    as much and local metres never come near overflow."""
+    d = np.subtract.outer(a[:, 0], b[:, 0])
+    dy = np.subtract.outer(a[:, 1], b[:, 1])
+    d *= d
+    dy *= dy
+    d += dy
+    return np.sqrt(d, out=d)
 
 
 def _two_smallest(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
