@@ -163,11 +163,11 @@ class FleetSearch:
 
     def _write(self, r: int, places: tuple[list, ...]) -> None:
         o, n = self.off_l[r], len(places[0])
-        self.Fi[:, o:o + n] = places[:2]
-        self.Ff[:, o:o + n] = places[2:]
+        for row, values in zip((*self.Fi, *self.Ff), places):
+            row[o:o + n] = values
         self.Fvalid[o:o + n] = True
         self.Fvalid[o + n:o + int(self.cap[r])] = False
-        self.slot_of[self.routes[r]] = np.arange(o, o + n - 1)
+        self.slot_of[places[1][:n - 1]] = np.arange(o, o + n - 1)   # the plan's tasks
         self.lens[r] = n - 1
         self._ends_cache = None
 
@@ -409,9 +409,10 @@ class FleetSearch:
         sc = self._insert_scores(D, G, self.T[:, None])
         b1, b2 = _two_smallest(sc)
         while alive.any():
+            # b1 <= b2, and a placed task has b1 = inf: inf regret where
+            # only one plan fits, -inf where none does or it is placed
             with np.errstate(invalid="ignore"):
-                regret = np.where(np.isfinite(b2), b2 - b1, np.inf)
-            regret = np.where(np.isfinite(b1) & alive, regret, -np.inf)
+                regret = np.where(np.isfinite(b1), b2 - b1, -np.inf)
             best = regret.max()
             if best == -np.inf:
                 return          # what is left fits nowhere: unassigned

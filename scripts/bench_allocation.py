@@ -123,11 +123,17 @@ def routing_row(vs, ws, obj, kind, strong_cap) -> dict:
         limit = max(0.01, 100 * ours_ms / 1000)
         if strong_cap is not None:
             limit = min(limit, strong_cap)
-        base, base_ms, _ = timed(strong_plan, vs, ws, obj, W, time_limit=limit)
-        name = f"OR-Tools {limit / (ours_ms / 1000):.0f}x our time"
-    return dict(ours_ms=ours_ms, ours_cpu_ms=ours_cpu, base_ms=base_ms, baseline=name,
-                ours=flight(plan, ws), base=flight(base, ws),
-                served=(len(ws) - len(plan.unassigned), len(ws) - len(base.unassigned)))
+        base, base_ms, base_cpu = timed(strong_plan, vs, ws, obj, W, time_limit=limit)
+        name = "OR-Tools, limit 100x our wall" if strong_cap is None else f"OR-Tools, capped {strong_cap:g} s"
+        # what it really had, measured (it runs in this process, so its CPU
+        # time is ours to read): wall against wall, CPU against CPU
+        extra = dict(base_cpu_ms=base_cpu, had_wall=base_ms / ours_ms, had_cpu=base_cpu / ours_cpu)
+    row = dict(ours_ms=ours_ms, ours_cpu_ms=ours_cpu, base_ms=base_ms, baseline=name,
+               ours=flight(plan, ws), base=flight(base, ws),
+               served=(len(ws) - len(plan.unassigned), len(ws) - len(base.unassigned)))
+    if kind != "exact":
+        row.update(extra)
+    return row
 
 
 def gap(a: float, b: float) -> float:
@@ -148,6 +154,9 @@ def summarise(rows: list[dict]) -> list[dict]:
                  base_ms_max=max(r["base_ms"] for r in rs),
                  served=f"{sum(r['served'][0] for r in rs)}/{sum(r['served'][1] for r in rs)}",
                  gap_mean=sum(g) / len(g) if g else None, gap_max=max(g) if g else None)
+        if "had_wall" in rs[0]:
+            s["had_wall"] = (min(r["had_wall"] for r in rs), max(r["had_wall"] for r in rs))
+            s["had_cpu"] = (min(r["had_cpu"] for r in rs), max(r["had_cpu"] for r in rs))
         if "optimal_mode" in rs[0]:
             og = [gap(r["optimal_mode"], r["base"]) for r in rs]
             s["optimal_mode_gap_max"] = max(og)
@@ -187,7 +196,9 @@ def main() -> int:
                 rows.append(row)
                 print(f"  {row['size']:>9} {row['objective']:7} seed {seed}: ours {row['ours_ms']:8.1f} ms "
                       f"(CPU {row['ours_cpu_ms']:7.1f}) gap {gap(row['ours'], row['base']):+6.2f} % "
-                      f"served {row['served']}", file=sys.stderr, flush=True)
+                      f"served {row['served']}"
+                      + (f" OR-Tools had {row['had_wall']:.0f}x wall, {row['had_cpu']:.0f}x CPU"
+                         if "had_wall" in row else ""), file=sys.stderr, flush=True)
     summary = summarise(rows)
     print(f"machine: {info['cpu']}, {info['cores']} cores, Python {info['python']}, "
           f"numpy {info['numpy']}, scipy {info['scipy']}, ortools {info['ortools']}; "
@@ -201,6 +212,8 @@ def main() -> int:
         print(f"{s['size']:>9} {s['objective']:9} {s['seeds']:5} {s['ours_ms_max']:9.1f} "
               f"{s['ours_cpu_ms_max']:8.1f} {s['baseline']:26} {s['base_ms_max']:9.1f} "
               f"{s['served']:>9} {gm:>10} {gx:>7}"
+              + (f"   OR-Tools had {s['had_wall'][0]:.0f}-{s['had_wall'][1]:.0f}x our wall time, "
+                 f"{s['had_cpu'][0]:.0f}-{s['had_cpu'][1]:.0f}x our CPU time" if "had_wall" in s else "")
               + (f"   optimal option: worst {s['optimal_mode_gap_max']:.2f} %, served "
                  f"{s['optimal_mode_served']}" if "optimal_mode_gap_max" in s else ""))
     aims = aims_met(summary, args.strong_cap)

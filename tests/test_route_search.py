@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import random
 
+import numpy as np
 import pytest
 
 from planner import route_search
@@ -142,3 +143,95 @@ def test_close_to_exact_on_small_instances(objective):
         gaps.append((ours.cost - ex.cost) / (ex.cost + bonus))
     assert max(gaps) <= 0.02
     assert sum(gaps) / len(gaps) <= 0.005
+
+
+@pytest.mark.parametrize("objective", list(Objective))
+@pytest.mark.parametrize("endurance", [False, True])
+@pytest.mark.parametrize("nw", [60, 210])        # every place, then the granular places
+def test_screen_only_rules_out_runs_that_cannot_move(objective, endurance, nw):
+    # relocate skips the runs _screen says False for: each run is tried for
+    # real (and a move it makes undone), and none the screen ruled out may
+    # find an improving move; the screen must rule some out (else it saves
+    # nothing) and pass every run that does move
+    ruled_out = moved = 0
+    for seed in (11, 12):
+        vs, ws = fleet(seed, 8, nw, endurance=endurance)
+        s = FleetSearch(vs, ws, objective, 0.0)
+        s.insert_all()
+        assert (nw > route_search.GRANULAR_FROM) == (s.near_in is not None)
+        for k in (1, 2, 3):
+            for a in range(s.nv):
+                n = len(s.routes[a])
+                if n < k:
+                    continue
+                maybe = s._screen(a, np.arange(n - k + 1), k)
+                for i in range(n - k + 1):
+                    before, cost = [list(r) for r in s.routes], s.cost()
+                    if s._try_move(a, i, k) is not None:
+                        moved += 1
+                        assert maybe[i], (seed, a, i, k)
+                        assert s.cost() < cost
+                        for r, seq in enumerate(before):
+                            if s.routes[r] != seq:
+                                s.routes[r] = seq
+                                s._refresh(r)
+                        assert s.cost() == pytest.approx(cost)
+                    ruled_out += not maybe[i]
+    assert moved > 0 and ruled_out > 0
+
+
+def test_screened_relocate_makes_the_same_moves_as_trying_every_run(monkeypatch):
+    vs, ws = fleet(12, 10, 210, endurance=False)
+    plans = {}
+    for screen in (True, False):
+        if not screen:      # a screen that rules nothing out
+            monkeypatch.setattr(FleetSearch, "_screen",
+                                lambda self, a, starts, k: np.ones(len(starts), bool))
+        for objective in Objective:
+            s = FleetSearch(vs, ws, objective, 0.0)
+            s.insert_all()
+            moves = s.relocate(100_000, 4)
+            plans[screen, objective] = (moves, s.routes)
+    for objective in Objective:
+        assert plans[True, objective] == plans[False, objective]
+        assert plans[True, objective][0] > 0
+
+
+def test_long_plans_priced_with_arrays_exactly_as_the_loop(monkeypatch):
+    vs, ws = fleet(13, 2, 80, endurance=True)
+    s = FleetSearch(vs, ws, Objective.MINISUM, 0.5)
+    seq = list(range(1, 80, 2))                 # 40 tasks: above STATS_ARRAYS_FROM
+    assert len(seq) > route_search.STATS_ARRAYS_FROM
+    arrays = s._stats(1, seq)
+    monkeypatch.setattr(route_search, "STATS_ARRAYS_FROM", 10 ** 6)
+    loop = s._stats(1, seq)
+    assert arrays[:3] == loop[:3]               # bit for bit, not approx
+    assert [list(x) for x in arrays[3]] == [list(x) for x in loop[3]]
+    done, t, back = route_timing(vs[1], [ws[j] for j in seq])
+    assert arrays[0] == pytest.approx(t) and arrays[2] == pytest.approx(back)
+
+
+@pytest.mark.parametrize("objective", list(Objective))
+def test_100_aircraft_1000_tasks_every_task_once_capabilities_kept(objective):
+    # the size the speed aim is set for (timed in scripts/bench_allocation,
+    # not here): a mixed fleet, a quarter of the tasks multirotor-only
+    rng = random.Random(77)
+    vs = [Vehicle(f"v{i}", (rng.uniform(0, 5000), rng.uniform(0, 5000)),
+                  rng.choice([12.0, 15.0, 20.0]), MR if i % 3 == 0 else FW)
+          for i in range(100)]
+    ws = []
+    for j in range(1000):
+        e = (rng.uniform(0, 5000), rng.uniform(0, 5000))
+        ws.append(Work(f"w{j}", e, (e[0] + rng.uniform(-300, 300), e[1] + rng.uniform(-300, 300)),
+                       length=rng.uniform(200, 1500), priority=float(rng.choice([0, 1, 2])),
+                       needs=MR if j % 4 == 0 else frozenset()))
+    plan = plan_fleet(vs, ws, objective)
+    flown = [n for r in plan.routes.values() for n in r]
+    assert sorted(flown) == sorted(w.name for w in ws)      # each exactly once
+    assert plan.unassigned == ()
+    by_name = {w.name: w for w in ws}
+    for v in vs:
+        assert all(can_do(v, by_name[n]) for n in plan.routes[v.name])
+    multirotors = {v.name for v in vs if v.capabilities == MR}
+    assert all(owner in multirotors for owner, r in plan.routes.items()
+               for n in r if by_name[n].needs == MR)
