@@ -108,8 +108,8 @@ class FleetSearch:
         self.able_all = self.able.all(axis=1).tolist()    # tasks any aircraft can do
         self.length, self.dur = length, dur
         self.length_l, self.dur_l = length.tolist(), dur.tolist()
-        # the same as Python lists, for the per-plan loops
-        self.dm_l = self.dm.tolist()
+        # the same as Python lists, for the per-plan loops (distances are read
+        # with dm.item: listing 1.1 M of them would cost more than the reads)
         self.wtime_l = self.wtime.tolist()
         self.home_l = self.home_s.tolist()
         self.prio_l = self.prio.tolist()
@@ -212,14 +212,14 @@ class FleetSearch:
         if len(seq) > STATS_ARRAYS_FROM:
             return self._stats_arrays(r, seq)
         s = self.speed_l[r]
-        dm, wt, prio = self.dm_l, self.wtime_l, self.prio_l
+        dm, wt, prio = self.dm.item, self.wtime_l, self.prio_l
         node = self.nw + r
         prev = [node]
         old = []
         dprev = [0.0]
         t = u = 0.0
         for j in seq:
-            leg = dm[node][j] / s
+            leg = dm(node, j) / s
             old.append(leg)
             t += leg + wt[j][r]
             u += prio[j] * t
@@ -293,7 +293,7 @@ class FleetSearch:
             metres, dur = self.length_l[first], self.dur_l[first]
             able_all = self.able_all[first]
         else:
-            metres = (sum(self.dm_l[x][y] for x, y in zip(seg, seg[1:]))
+            metres = (sum(self.dm.item(x, y) for x, y in zip(seg, seg[1:]))
                       + sum(self.length_l[j] for j in seg))
             dur = sum(self.dur_l[j] for j in seg)
             able_all = all(self.able_all[j] for j in seg)
@@ -570,11 +570,11 @@ class FleetSearch:
         s = self.speed_l[a]
         before = self.nw + a if i == 0 else route[i - 1]
         after = route[i + k] if i + k < len(route) else self.nw
-        dm, wt = self.dm_l, self.wtime_l
-        body = sum(dm[x][y] for x, y in zip(seg, seg[1:])) / s + sum(wt[j][a] for j in seg)
+        dm, wt = self.dm.item, self.wtime_l
+        body = sum(dm(x, y) for x, y in zip(seg, seg[1:])) / s + sum(wt[j][a] for j in seg)
         old = self.Ff[0]
         gain = (float(old[o + i]) + body + float(old[o + i + k])
-                - dm[before][after] / s)
+                - dm(before, after) / s)
         plain = not (self.minimax or self.kappa or self.bounded)
         T, ret = self.T, self.ret
         if not plain:              # the fleet's times with the run taken out
@@ -662,7 +662,7 @@ class FleetSearch:
         able = np.ones((n, self.nv), bool)
         for k in range(n - 2, -1, -1):
             j = seq[k]
-            inner = self.dm_l[j][seq[k + 1]] if k + 1 < len(seq) else 0.0
+            inner = self.dm.item(j, seq[k + 1]) if k + 1 < len(seq) else 0.0
             metres[k] = metres[k + 1] + self.length_l[j] + inner
             work[k] = work[k + 1] + self.dur_l[j]
             able[k] = able[k + 1] & self.able[j]
