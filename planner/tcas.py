@@ -17,11 +17,26 @@ for all its conflicts, the upper of every pair moves up relative to the
 lower (never both climbing, never both descending), and an orientation,
 once set, stays until the pair clears, except for one reversal when an
 aircraft keeps moving against its advisory.
+
+Stacks (multi-threat). tau_ra gives a pair time for each member to move
+half the ALIM they need; in a stack the outer aircraft move a whole ALIM or
+more alone (the middle of three holds), so pairs whose chain of conflicts is
+three or more long are resolved earlier, at (L - 1) x tau_ra capped by
+tau_ta. Targets aim a third of ALIM past a partner that holds or goes the
+same way (an altitude loop closes the last metres of a step slowly), are
+worked out again when the stack around an aircraft changes (and may then
+weaken, never turning back past where it is), and the orientation of a new
+pair follows the chains already there, so a stack has no cycle.
+
+End. A pair clears after `clear_cycles` checks of horizontal divergence,
+or of ALIM vertical separation, not closing vertically, with tau beyond
+tau_ta (TCAS II's "clear of conflict"; two hovering multirotors): a new RA
+needs tau_ra, so the way back to the planned altitudes does not start one.
 """
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -31,6 +46,7 @@ HUGE = 1e9
 CO_ALTITUDE = 0.5      # m: closer than this, two aircraft are "at equal altitude"
 WRONG_WAY = 0.5        # m/s against the advised sense counts as not complying
 PROGRESS = 0.5         # m an aircraft must have moved its way after reversal_cycles
+BEYOND = 1 / 3
 DENSE_MAX = 200        # up to this many aircraft every pair is screened directly
 
 
@@ -93,6 +109,7 @@ class _Manoeuvre:
     start_alt: float
     cycles: int = 0
     reported: bool = False
+    stack: frozenset[tuple[int, int]] = frozenset()   # (partner, its sense) the target was set for
 
 
 @dataclass
@@ -155,6 +172,13 @@ class Tcas:
         ra = (((tau < s.tau_ra) & hmd_ok) | near_h) & (level | (t_coalt < s.tau_ra))
         ta = ((tau < s.tau_ta) | near_h) & (level | (t_coalt < s.tau_ta))
         clear = (closing <= 0) & ~near_h      # apart and opening: no return into conflict
+        # or, TCAS II's "clear of conflict" when tau is large: ALIM apart
+        # vertically, not closing vertically, and horizontally out of DMOD
+        # with the range closing so slowly (two hovering multirotors, noise)
+        # that tau is beyond tau_ta: a new RA needs tau_ra, so their return
+        # to the planned altitudes does not start one again.
+        apart = (np.abs(dz) >= s.alim) & (np.sign(dz) * vz > -WRONG_WAY)
+        clear |= apart & ~near_h & (tau > s.tau_ta)
         return _PairMetrics(i, j, tau, ra, ta, clear)
 
     # -- one cycle ---------------------------------------------------------------------
@@ -209,30 +233,76 @@ class Tcas:
                     keep[key] = _Pair(Threat.TA, tau=tau)
         alt = {sid: float(p[k, 2]) for sid, k in index.items()}
         vz = {sid: float(v[k, 2]) for sid, k in index.items()}
+        planned = {t.sysid: t.planned_altitude for t in fresh}
+        new += self._multi_threat(keep, new, alt, vz, planned)
         self._check_compliance(keep, alt, vz, out)
 
         # New conflicts, most urgent first, are oriented: the higher goes up.
-        for tau, (a, b) in sorted(new):
-            keep[(a, b)] = _Pair(Threat.RA, upper=self._upper(a, b, alt, vz, tau, keep), tau=tau)
-            out.new_ra.append((a, b, tau))
+        # (the clearest altitude differences first, so that near ties fit the stack they make)
+        for tau, (a, b) in sorted(new, key=lambda n: (-abs(alt[n[1][0]] - alt[n[1][1]]), n)):
+            keep[(a, b)] = _Pair(Threat.RA, upper=self._upper(a, b, alt, vz, tau, keep, planned), tau=tau)
+        out.new_ra += [(a, b, tau) for tau, (a, b) in sorted(new)]
         self.pairs = keep
 
         senses, graph = self._senses(alt, out)
-        self._advise(senses, graph, alt, {t.sysid: t.planned_altitude for t in fresh}, out)
+        self._advise(senses, graph, alt, planned, out)
         out.returning = sorted(before - set(self.manoeuvres))
         return out
 
+    def _multi_threat(self, pairs: dict[tuple[int, int], _Pair], new: list[tuple[float, tuple[int, int]]],
+                      alt: dict[int, float], vz: dict[int, float],
+                      planned: dict[int, float]) -> list[tuple[float, tuple[int, int]]]:
+        """Traffic advisories to resolve now because they belong to a stack.
+
+        tau_ra is enough for a pair, where each member moves half of the
+        ALIM they need. In a chain of L aircraft in conflict (oriented by
+        altitude, as they would be resolved) the outer ones must move
+        (L - 1) / 2 x ALIM, the middle of three holds and its partners make a
+        whole ALIM alone: so a traffic advisory whose chain through it is L
+        >= 3 long becomes a resolution at (L - 1) x tau_ra (at most tau_ta,
+        the traffic advisories are all that is known sooner)."""
+        s = self.s
+        watch = [(pr.tau, key) for key, pr in pairs.items() if pr.threat is Threat.TA]
+        if not watch:
+            return []
+        oriented = [(key, pr.upper) for key, pr in pairs.items() if pr.threat is Threat.RA]
+        oriented += [(key, self._upper(key[0], key[1], alt, vz, tau, pairs, planned)) for tau, key in new + watch]
+        g = _Graph(oriented)
+        promoted = []
+        for tau, key in watch:
+            chain = max(g.depth(x, g.above) + g.depth(x, g.below) + 1 for x in key)
+            if chain >= 3 and tau < min(s.tau_ta, s.tau_ra * (chain - 1)):
+                promoted.append((tau, key))
+        return promoted
+
     def _upper(self, a: int, b: int, alt: dict[int, float], vz: dict[int, float], tau: float,
-               pairs: dict) -> int:
+               pairs: dict, planned: dict[int, float]) -> int:
         """Which of a new pair goes up: the one higher at the closest
-        approach, its altitude projected with its vertical speed over at most
-        tau_ra (TCAS II's sense; for two level aircraft the one already
+        approach (unless a chain of pairs already puts it below), its altitude
+        projected with its vertical speed up to its planned level (TCAS II's
+        sense; for two level aircraft the one already
         higher, and one climbing through the other's level is not told to
         reverse its climb, Paparazzi's rule for a climbing peer); at equal
         altitude the one already climbing (or the other of one already
         descending) for its other conflicts, else the higher sysid."""
-        ahead = min(max(tau, 0.0), self.s.tau_ra)
-        dz = (alt[b] + vz[b] * ahead) - (alt[a] + vz[a] * ahead)
+        # One already below the other through a chain of pairs in resolution
+        # stays below: a stack stays a stack (no cycle), whatever a metre says.
+        if _reaches(pairs, a, b):
+            return a
+        if _reaches(pairs, b, a):
+            return b
+        # to the closest approach (at most tau_ta, for a stack resolved early),
+        # an aircraft climbing or descending to its planned level stopping there
+        ahead = min(max(tau, 0.0), self.s.tau_ta)
+
+        def at(x: int) -> float:
+            z = alt[x] + vz[x] * ahead
+            goal = planned.get(x)
+            if goal is not None and (goal - alt[x]) * vz[x] > 0:
+                z = min(z, goal) if vz[x] > 0 else max(z, goal)
+            return z
+
+        dz = at(b) - at(a)
         if abs(dz) < CO_ALTITUDE:
             dz = alt[b] - alt[a]
         if abs(dz) >= CO_ALTITUDE:
@@ -275,7 +345,9 @@ class Tcas:
                 if man is None or man.sense == 0:
                     pair.wrong[me] = 0
                     continue
-                if man.sense * vz[me] < -WRONG_WAY:
+                # against its sense, and not merely settling back onto a target
+                # it overshot (a weakened advisory, an altitude loop's overshoot)
+                if man.sense * vz[me] < -WRONG_WAY and (man.target - alt[me]) * man.sense > -PROGRESS:
                     pair.wrong[me] = pair.wrong.get(me, 0) + 1
                 else:
                     pair.wrong[me] = 0
@@ -326,6 +398,13 @@ class Tcas:
                 return True
             return (s.max_altitude - alt[x] if sense > 0 else alt[x] - s.min_altitude) >= margin
 
+        def goes_with(x: int, sense: int, side: dict[int, set[int]]) -> bool:
+            """Whether all of x's partners beyond it on that side go `sense`,
+            and so may x, without reversing what it was told."""
+            man = self.manoeuvres.get(x)
+            return (all(senses[j] == sense for j in side.get(x, ()))
+                    and (man is None or man.sense * sense >= 0 or x in self._reversing))
+
         for x in g.members:
             man = self.manoeuvres.get(x)
             if man is not None and man.sense * senses[x] < 0 and x not in self._reversing:
@@ -338,6 +417,10 @@ class Tcas:
             if not g.below.get(lower) and room(lower, -1):
                 senses[lower] = -1
             elif not g.above.get(upper) and room(upper, +1):
+                senses[upper] = +1
+            elif goes_with(lower, -1, g.below) and room(lower, -1):
+                senses[lower] = -1     # a deep stack: it descends above the ones that descend under it
+            elif goes_with(upper, +1, g.above) and room(upper, +1):
                 senses[upper] = +1
             else:
                 out.no_room.append((min(upper, lower), max(upper, lower)))
@@ -358,19 +441,27 @@ class Tcas:
             sense = senses[x]
             prev = self.manoeuvres.get(x)
             mates = frozenset(g.above.get(x, set()) | g.below.get(x, set()))
-            if prev is not None and (x not in alt or (prev.sense == sense and mates <= prev.intruders)):
-                man = prev if prev.sense == sense else _Manoeuvre(sense, prev.target, mates, prev.start_alt)
+            same = prev is not None and prev.sense == sense
+            stack = frozenset((j, senses.get(j, 0)) for j in mates)
+            if prev is not None and (x not in alt or (same and stack == prev.stack)):
+                # not heard (coast on what it was told), or nothing changed around it
+                man = prev if same else _Manoeuvre(sense, prev.target, mates, prev.start_alt)
             else:
-                own = alt[x]
+                # Worked out again when its partners or their senses change (one
+                # may have become the middle of a stack), from where the
+                # manoeuvre began so that the target does not run ahead of it.
+                own = prev.start_alt if same else alt[x]
 
                 def level(j: int) -> float | None:
-                    """Where partner j will be: its target if it goes our way,
-                    a third of ALIM farther if it holds (we make the whole
-                    separation alone, so not just to its edge), else now."""
+                    """Where partner j will be: its target if it goes our way
+                    or its altitude if it holds, either a third of ALIM
+                    farther (we make that separation alone, and an altitude
+                    loop closes the last metres of a step slowly: aiming past
+                    the bare ALIM gets ALIM sooner), else where it is now."""
                     if senses.get(j) == sense and j in targets:
-                        return targets[j]
+                        return targets[j] + sense * s.alim * BEYOND
                     if j in alt and senses.get(j) == 0:
-                        return alt[j] + sense * s.alim / 3
+                        return alt[j] + sense * s.alim * BEYOND
                     return alt.get(j)
 
                 if sense > 0:
@@ -381,22 +472,26 @@ class Tcas:
                     target = min(planned[x], min([own, *known]) - s.alim)
                 else:
                     target = prev.target if prev is not None and prev.sense == 0 else own
-                if prev is not None and prev.sense == sense:
-                    target = max(target, prev.target) if sense > 0 else min(target, prev.target)
+                if same:
+                    # a changed stack may need less of it (weaken, as TCAS II
+                    # does), but it does not turn back past where it is now
+                    target = (max(target, min(prev.target, alt[x])) if sense > 0
+                              else min(target, max(prev.target, alt[x])))
                 target = float(min(max(target, s.min_altitude), s.max_altitude))
-                man = _Manoeuvre(sense, target, mates | (prev.intruders if prev else frozenset()), own)
-            # In a stack of four or more, stay ALIM beyond the partners that go
-            # the same way (their targets were set first), kept or not.
+                man = _Manoeuvre(sense, target, mates | (prev.intruders if prev else frozenset()), own,
+                                 prev.cycles if same else 0, prev.reported if same else False, stack)
+            # In a stack of four or more, stay ALIM (and the third) beyond the
+            # partners that go the same way (their targets were set first), kept or not.
             if sense > 0:
-                floor = [targets[j] + s.alim for j in g.below.get(x, ()) if senses.get(j) == sense and j in targets]
+                floor = [targets[j] + s.alim * (1 + BEYOND) for j in g.below.get(x, ()) if senses.get(j) == sense and j in targets]
                 if floor and man.target < max(floor):
-                    man = _Manoeuvre(sense, float(min(max(floor), s.max_altitude)), man.intruders | mates,
-                                     man.start_alt, man.cycles, man.reported)
+                    man = replace(man, target=float(min(max(floor), s.max_altitude)),
+                                  intruders=man.intruders | mates)
             elif sense < 0:
-                roof = [targets[j] - s.alim for j in g.above.get(x, ()) if senses.get(j) == sense and j in targets]
+                roof = [targets[j] - s.alim * (1 + BEYOND) for j in g.above.get(x, ()) if senses.get(j) == sense and j in targets]
                 if roof and man.target > min(roof):
-                    man = _Manoeuvre(sense, float(max(min(roof), s.min_altitude)), man.intruders | mates,
-                                     man.start_alt, man.cycles, man.reported)
+                    man = replace(man, target=float(max(min(roof), s.min_altitude)),
+                                  intruders=man.intruders | mates)
             manoeuvres[x] = man
             targets[x] = man.target
             urgent = min(mates, key=lambda j: self.pairs[(min(x, j), max(x, j))].tau)
@@ -430,9 +525,7 @@ class Tcas:
                     if key not in out.no_room:
                         out.no_room.append(key)
                     continue
-                m = manoeuvres[mover]
-                manoeuvres[mover] = _Manoeuvre(m.sense, float(need), m.intruders, m.start_alt,
-                                               m.cycles, m.reported)
+                manoeuvres[mover] = replace(manoeuvres[mover], target=float(need))
                 a = out.advisories[mover]
                 out.advisories[mover] = ResolutionAdvisory(mover, a.sense, float(need), a.intruder, a.tau)
                 moved = True
@@ -449,6 +542,23 @@ def closest_approach(a: Track, b: Track) -> tuple[float, float, float]:
     t = max(0.0, -float(d[0] * w[0] + d[1] * w[1]) / w2) if w2 > 1e-9 else 0.0
     at = d + w * t
     return t, float(np.hypot(at[0], at[1])), float(abs(at[2]))
+
+
+def _reaches(pairs: dict[tuple[int, int], _Pair], top: int, bottom: int) -> bool:
+    """Whether `bottom` is below `top` through a chain of pairs in resolution."""
+    down: dict[int, list[int]] = {}
+    for key, pair in pairs.items():
+        if pair.threat is Threat.RA:
+            down.setdefault(pair.upper, []).append(key[0] + key[1] - pair.upper)
+    seen, todo = {top}, [top]
+    while todo:
+        for y in down.get(todo.pop(), ()):
+            if y == bottom:
+                return True
+            if y not in seen:
+                seen.add(y)
+                todo.append(y)
+    return False
 
 
 _PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}

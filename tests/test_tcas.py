@@ -102,6 +102,48 @@ def test_diverging_pair_gets_no_advisory_and_ra_clears_after_the_hysteresis():
     assert Tcas(S).step(0.0, apart).advisories == {}
 
 
+def hover(sysid, x, z, closing=0.0, vz=0.0, planned=80.0):
+    """A multirotor stopped (PX4 LOITER, a reached position) at (x, 0, z),
+    its velocity only the noise of its estimator: `closing` m/s toward 0."""
+    return track(sysid, x, 0, z, vx=-closing if x > 0 else closing, vz=vz, planned=planned)
+
+
+def test_a_hovering_pair_alim_apart_vertically_clears_and_does_not_start_again_on_its_way_back():
+    t = Tcas(S)
+    assert set(t.step(0.0, head_on(120)).advisories) == {1, 2}
+    # both stopped 40 m apart, 1 descended to 62, 2 climbed to 98: still creeping
+    # together at 0.05 m/s each (noise), so the pair never "diverges"
+    stopped = [hover(1, -20, 62, 0.05), hover(2, 20, 98, 0.05)]
+    d = t.step(0.5, stopped)
+    assert set(d.advisories) == {1, 2} and d.cleared == []      # one cycle is not enough
+    d = t.step(1.0, stopped)
+    assert d.cleared == [(1, 2)] and d.returning == [1, 2] and d.advisories == {}
+    # back toward the planned 80 m (1 climbs at 2 m/s, 2 descends at 1.5): no new RA
+    z1, z2 = 62.0, 98.0
+    for k in range(3, 40):
+        z1, z2 = min(80.0, z1 + 2.0 * 0.5), max(80.0, z2 - 1.5 * 0.5)
+        d = t.step(0.5 * k, [hover(1, -20, z1, 0.05, vz=2.0 if z1 < 80 else 0.0),
+                             hover(2, 20, z2, 0.05, vz=-1.5 if z2 > 80 else 0.0)])
+        assert d.new_ra == [] and d.advisories == {}, (k, z1, z2)
+    assert z1 == z2 == 80.0
+
+
+def test_a_stopped_pair_stays_in_resolution_while_it_is_not_clear():
+    def held(tracks, cycles=8):
+        t = Tcas(S)
+        t.step(0.0, head_on(120))
+        return [t.step(0.5 * k, tracks) for k in range(1, cycles + 1)]
+    # not yet ALIM apart vertically
+    assert all(d.cleared == [] and set(d.advisories) == {1, 2}
+               for d in held([hover(1, -20, 74, 0.05), hover(2, 20, 86, 0.05)]))
+    # ALIM apart but one still sinking toward the other
+    assert all(d.cleared == [] for d in held([hover(1, -20, 64, 0.05), hover(2, 20, 96, 0.05, vz=-1.0)]))
+    # one right above the other (within DMOD): going back to 80 m would be a collision
+    assert all(d.cleared == [] for d in held([hover(1, -2, 64), hover(2, 2, 96)]))
+    # ALIM apart but still closing fast horizontally (tau within tau_ta): not clear yet
+    assert all(d.cleared == [] for d in held([hover(1, -60, 64, 8.0), hover(2, 60, 96, 8.0)], cycles=2))
+
+
 def test_no_sense_reversal_while_resolving():
     t = Tcas(S)
     first = t.step(0.0, head_on(120))
@@ -235,17 +277,24 @@ class Flyer:
 
 EXAMPLES = int(os.environ.get("MAVCOOP_FUZZ_EXAMPLES", "30"))
 AVOID_RATE = 5.0     # m/s: ArduPlane TECS_CLMB_MAX and TECS_SINK_MAX defaults (the SITL too)
+# The built-in fixed wing's altitude loop (sitl/autopilot/nav.py, sitl/physics/fixedwing.py):
+# climb rate 0.4/s x the altitude error, within +-AVOID_RATE, changed at most 3 m/s^2;
+# an advisory reaches it LATENCY s after the cycle (the command over the wire, the next tick).
+ALT_GAIN, VZ_ACCEL, LATENCY = 0.4, 3.0, 0.2
 
 
 def fly(flyers: list[Flyer], seconds: float, settings: TcasSettings = S, dt: float = 0.1,
         avoid: bool = True):
     """Step the point aircraft and the TCAS every `period`; returns the
     losses of separation (time, a, b) and, per cycle, the decision with the
-    pairs then in resolution."""
+    pairs then in resolution. Vertically each flies like the SITL's fixed
+    wing: a P loop on the altitude error, rate and acceleration limited."""
     tcas = Tcas(settings)
     decisions = []
     losses = []
     every = round(settings.period / dt)
+    delay = round(LATENCY / dt)
+    orders: list[tuple[int, Flyer, float | None]] = []
     for step in range(int(seconds / dt)):
         now = step * dt
         if avoid and step % every == 0:
@@ -255,12 +304,15 @@ def fly(flyers: list[Flyer], seconds: float, settings: TcasSettings = S, dt: flo
                                   if p.threat is Threat.RA]))
             for f in flyers:
                 if f.sysid in d.advisories and f.comply:
-                    f.target = d.advisories[f.sysid].target_altitude
+                    orders.append((step + delay, f, d.advisories[f.sysid].target_altitude))
                 elif f.sysid in d.returning:
-                    f.target = None
+                    orders.append((step + delay, f, None))
+        while orders and orders[0][0] <= step:
+            _, f, f.target = orders.pop(0)
         for f in flyers:
             goal, rate = (f.target, AVOID_RATE) if f.target is not None else (f.planned, max(f.vrate, 1.0))
-            f.vz = max(-rate, min(rate, (goal - f.z) / dt))
+            want = max(-rate, min(rate, ALT_GAIN * (goal - f.z) if f.target is not None else (goal - f.z) / dt))
+            f.vz += max(-VZ_ACCEL * dt, min(VZ_ACCEL * dt, want - f.vz))
             f.x, f.y, f.z = f.x + f.vx * dt, f.y + f.vy * dt, f.z + f.vz * dt
         for i, a in enumerate(flyers):
             for b in flyers[i + 1:]:
@@ -339,6 +391,8 @@ def test_the_closed_loop_encounter_is_real_without_tcas():
 @settings(max_examples=EXAMPLES, deadline=None)
 # found by CI: the lowest of a descending pair met the floor 12.5 m under the other
 @example(n=5, radius=222.0, alts=[70.0] * 5, speeds=[10.0, 10.0, 12.0, 12.0, 16.0], spin=0.0)
+# found exploring: a descender weakened to hold above the middle of its stack, both holding
+@example(n=5, radius=200.0, alts=[70.0] * 5, speeds=[10.0, 10.0, 10.0, 11.0, 10.0], spin=0.0)
 @given(n=st.integers(3, 5), radius=st.floats(200, 400), alts=st.lists(st.floats(70, 90), min_size=5, max_size=5),
        speeds=st.lists(st.floats(10, 20), min_size=5, max_size=5), spin=st.floats(0, 360))
 def test_converging_fleets_keep_complementary_senses_and_return(n, radius, alts, speeds, spin):
@@ -350,6 +404,11 @@ def test_converging_fleets_keep_complementary_senses_and_return(n, radius, alts,
         x, y = -math.cos(th) * sp * t, -math.sin(th) * sp * t
         flyers.append(Flyer(k + 1, x, y, alts[k], math.cos(th) * sp, math.sin(th) * sp, planned=alts[k]))
     losses, decisions = fly(flyers, 2 * radius / 10 + 40)
+    # Losses are asserted for stacks that converge at once (the test below, the
+    # encounter script's classes); here the aircraft arrive seconds apart, and
+    # one that joins a stack late can leave its partners more to climb than
+    # the time left allows (the fuzzer found n=4, radius 200, speeds 10, 10,
+    # 11, 14: 14.4 m), so only the senses and the return are asserted.
     check_properties(flyers, losses, decisions, two=False, stacks=n > 3)
 
 
@@ -392,3 +451,28 @@ def test_one_climbing_through_the_others_level_keeps_climbing_the_other_descends
     # level, the same 6 m below: the higher one climbs
     tr[1] = track(2, 60, 0, 38, vx=-15)
     assert senses(Tcas(S).step(0.0, tr)) == {1: +1, 2: -1}
+
+
+def converging(n: int, speed: float, headings: list[float], dzs: list[float], miss: float,
+               base: float = 60.0, t_cpa: float = 40.0) -> list[Flyer]:
+    """`n` aircraft on headings 360 k / n (+ the jitter in `headings`) that
+    reach one point together after t_cpa s, as scripts/tcas_encounters flies
+    its converging classes: the first two `miss` m either side of it, each
+    level at base + its offset."""
+    flyers = []
+    for k in range(n):
+        th = math.radians(360 * k / n + headings[k])
+        ux, uy = math.cos(th), math.sin(th)
+        side = miss / 2 if k == 0 else -miss / 2 if k == 1 else 0.0
+        flyers.append(Flyer(k + 1, -ux * speed * t_cpa - uy * side, -uy * speed * t_cpa + ux * side,
+                            base + dzs[k], ux * speed, uy * speed, planned=base + dzs[k]))
+    return flyers
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(n=st.integers(3, 5), headings=st.lists(st.floats(-10, 10), min_size=5, max_size=5),
+       dzs=st.lists(st.floats(-3, 3), min_size=5, max_size=5), miss=st.floats(0, 5))
+def test_stacks_converging_at_once_keep_alim_as_the_encounter_script_flies_them(n, headings, dzs, miss):
+    flyers = converging(n, 15.0, headings, dzs, miss)
+    losses, decisions = fly(flyers, 90.0)
+    check_properties(flyers, losses, decisions, two=True, stacks=n > 3)

@@ -271,7 +271,8 @@ class TcasSettings:
     aircraft's straight-line prediction would hold a real conflict back); an
     aircraft moving against
     its advisory for ``reversal_cycles`` cycles makes the pair reverse; an
-    advisory ends after ``clear_cycles`` cycles of divergence (hysteresis).
+    advisory ends after ``clear_cycles`` cycles of divergence, or of ALIM
+    vertical separation while tau is beyond ``tau_ta`` (hysteresis).
     """
 
     period: float = 0.5
