@@ -473,10 +473,16 @@ class Tcas:
                 else:
                     target = prev.target if prev is not None and prev.sense == 0 else own
                 if same:
-                    # a changed stack may need less of it (weaken, as TCAS II
-                    # does), but it does not turn back past where it is now
-                    target = (max(target, min(prev.target, alt[x])) if sense > 0
-                              else min(target, max(prev.target, alt[x])))
+                    # A changed stack may need less of it (weaken, as TCAS II
+                    # does), but not back past where it is now, nor nearer
+                    # than ALIM and the third to where a partner it must pass
+                    # is now (a partner's new sense takes time to show).
+                    side = g.below if sense > 0 else g.above
+                    guard = [alt[j] + sense * s.alim * (1 + BEYOND) for j in side.get(x, ()) if j in alt]
+                    if sense > 0:
+                        target = max(target, min(prev.target, max([alt[x], *guard])))
+                    else:
+                        target = min(target, max(prev.target, min([alt[x], *guard])))
                 target = float(min(max(target, s.min_altitude), s.max_altitude))
                 man = _Manoeuvre(sense, target, mates | (prev.intruders if prev else frozenset()), own,
                                  prev.cycles if same else 0, prev.reported if same else False, stack)
