@@ -20,9 +20,9 @@ aircraft keeps moving against its advisory.
 
 Stacks (multi-threat). tau_ra gives a pair time for each member to move
 half the ALIM they need; in a stack the outer aircraft move a whole ALIM or
-more alone (the middle of three holds), so pairs whose chain of conflicts is
-three or more long are resolved earlier, at (L - 1) x tau_ra capped by
-tau_ta. Targets aim a third of ALIM past a partner that holds or goes the
+more alone (the middle of three holds), so the pairs of a stack (three
+that meet at once: the pair has a common partner) whose chain of conflicts
+is L >= 3 long are resolved earlier, at (L - 1) x tau_ra capped by tau_ta. Targets aim a third of ALIM past a partner that holds or goes the
 same way (an altitude loop closes the last metres of a step slowly), are
 worked out again when the stack around an aircraft changes (and may then
 weaken, never turning back past where it is), and the orientation of a new
@@ -258,9 +258,10 @@ class Tcas:
         ALIM they need. In a chain of L aircraft in conflict (oriented by
         altitude, as they would be resolved) the outer ones must move
         (L - 1) / 2 x ALIM, the middle of three holds and its partners make a
-        whole ALIM alone: so a traffic advisory whose chain through it is L
-        >= 3 long becomes a resolution at (L - 1) x tau_ra (at most tau_ta,
-        the traffic advisories are all that is known sooner)."""
+        whole ALIM alone: so a traffic advisory of a pair with a common
+        partner whose chain through it is L >= 3 long becomes a resolution at
+        (L - 1) x tau_ra (at most tau_ta, the traffic advisories are all that
+        is known sooner)."""
         s = self.s
         watch = [(pr.tau, key) for key, pr in pairs.items() if pr.threat is Threat.TA]
         if not watch:
@@ -268,8 +269,17 @@ class Tcas:
         oriented = [(key, pr.upper) for key, pr in pairs.items() if pr.threat is Threat.RA]
         oriented += [(key, self._upper(key[0], key[1], alt, vz, tau, pairs, planned)) for tau, key in new + watch]
         g = _Graph(oriented)
+        mates: dict[int, set[int]] = {}
+        for key, _ in oriented:
+            mates.setdefault(key[0], set()).add(key[1])
+            mates.setdefault(key[1], set()).add(key[0])
         promoted = []
         for tau, key in watch:
+            # Only a stack, where the pair has a common partner (three that
+            # meet at once): one head-on against two in trail is two conflicts
+            # one after the other, each resolved as a pair.
+            if not mates[key[0]] & mates[key[1]]:
+                continue
             chain = max(g.depth(x, g.above) + g.depth(x, g.below) + 1 for x in key)
             if chain >= 3 and tau < min(s.tau_ta, s.tau_ra * (chain - 1)):
                 promoted.append((tau, key))
