@@ -239,8 +239,11 @@ class Tcas:
 
         # New conflicts, most urgent first, are oriented: the higher goes up.
         # (the clearest altitude differences first, so that near ties fit the stack they make)
+        down = _downward(keep)
         for tau, (a, b) in sorted(new, key=lambda n: (-abs(alt[n[1][0]] - alt[n[1][1]]), n)):
-            keep[(a, b)] = _Pair(Threat.RA, upper=self._upper(a, b, alt, vz, tau, keep, planned), tau=tau)
+            up = self._upper(a, b, alt, vz, tau, keep, planned, down)
+            keep[(a, b)] = _Pair(Threat.RA, upper=up, tau=tau)
+            down.setdefault(up, []).append(a + b - up)
         out.new_ra += [(a, b, tau) for tau, (a, b) in sorted(new)]
         self.pairs = keep
 
@@ -263,30 +266,32 @@ class Tcas:
         (L - 1) x tau_ra (at most tau_ta, the traffic advisories are all that
         is known sooner)."""
         s = self.s
-        watch = [(pr.tau, key) for key, pr in pairs.items() if pr.threat is Threat.TA]
+        keys = [key for key, pr in pairs.items() if pr.threat is not Threat.NONE] + [key for _, key in new]
+        mates: dict[int, set[int]] = {}
+        for key in keys:
+            mates.setdefault(key[0], set()).add(key[1])
+            mates.setdefault(key[1], set()).add(key[0])
+        # Only a stack, where the pair has a common partner (three that meet
+        # at once): one head-on against two in trail is two conflicts one
+        # after the other, each resolved as a pair.
+        watch = [(pr.tau, key) for key, pr in pairs.items()
+                 if pr.threat is Threat.TA and mates[key[0]] & mates[key[1]]]
         if not watch:
             return []
         oriented = [(key, pr.upper) for key, pr in pairs.items() if pr.threat is Threat.RA]
-        oriented += [(key, self._upper(key[0], key[1], alt, vz, tau, pairs, planned)) for tau, key in new + watch]
+        down = _downward(pairs)
+        oriented += [(key, self._upper(key[0], key[1], alt, vz, tau, pairs, planned, down))
+                     for tau, key in new + [(pr.tau, key) for key, pr in pairs.items() if pr.threat is Threat.TA]]
         g = _Graph(oriented)
-        mates: dict[int, set[int]] = {}
-        for key, _ in oriented:
-            mates.setdefault(key[0], set()).add(key[1])
-            mates.setdefault(key[1], set()).add(key[0])
         promoted = []
         for tau, key in watch:
-            # Only a stack, where the pair has a common partner (three that
-            # meet at once): one head-on against two in trail is two conflicts
-            # one after the other, each resolved as a pair.
-            if not mates[key[0]] & mates[key[1]]:
-                continue
             chain = max(g.depth(x, g.above) + g.depth(x, g.below) + 1 for x in key)
             if chain >= 3 and tau < min(s.tau_ta, s.tau_ra * (chain - 1)):
                 promoted.append((tau, key))
         return promoted
 
     def _upper(self, a: int, b: int, alt: dict[int, float], vz: dict[int, float], tau: float,
-               pairs: dict, planned: dict[int, float]) -> int:
+               pairs: dict, planned: dict[int, float], down: dict[int, list[int]]) -> int:
         """Which of a new pair goes up: the one higher at the closest
         approach (unless a chain of pairs already puts it below), its altitude
         projected with its vertical speed up to its planned level (TCAS II's
@@ -297,9 +302,9 @@ class Tcas:
         descending) for its other conflicts, else the higher sysid."""
         # One already below the other through a chain of pairs in resolution
         # stays below: a stack stays a stack (no cycle), whatever a metre says.
-        if _reaches(pairs, a, b):
+        if _reaches(down, a, b):
             return a
-        if _reaches(pairs, b, a):
+        if _reaches(down, b, a):
             return b
         # to the closest approach (at most tau_ta, for a stack resolved early),
         # an aircraft climbing or descending to its planned level stopping there
@@ -560,12 +565,19 @@ def closest_approach(a: Track, b: Track) -> tuple[float, float, float]:
     return t, float(np.hypot(at[0], at[1])), float(abs(at[2]))
 
 
-def _reaches(pairs: dict[tuple[int, int], _Pair], top: int, bottom: int) -> bool:
-    """Whether `bottom` is below `top` through a chain of pairs in resolution."""
+def _downward(pairs: dict[tuple[int, int], _Pair]) -> dict[int, list[int]]:
+    """Upper -> lowers of the pairs in resolution."""
     down: dict[int, list[int]] = {}
     for key, pair in pairs.items():
         if pair.threat is Threat.RA:
             down.setdefault(pair.upper, []).append(key[0] + key[1] - pair.upper)
+    return down
+
+
+def _reaches(down: dict[int, list[int]], top: int, bottom: int) -> bool:
+    """Whether `bottom` is below `top` through a chain of pairs in resolution."""
+    if top not in down:
+        return False
     seen, todo = {top}, [top]
     while todo:
         for y in down.get(todo.pop(), ()):
