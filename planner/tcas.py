@@ -110,6 +110,7 @@ class _Manoeuvre:
     cycles: int = 0
     reported: bool = False
     stack: frozenset[tuple[int, int]] = frozenset()   # (partner, its sense) the target was set for
+    committed: int = 0     # the last sense it moved with: a hold between keeps it (-1, 0, +1 is a reversal)
 
 
 @dataclass
@@ -413,25 +414,29 @@ class Tcas:
                 return True
             return (s.max_altitude - alt[x] if sense > 0 else alt[x] - s.min_altitude) >= margin
 
+        def may(x: int, sense: int) -> bool:
+            """Whether x may go `sense` without reversing the sense it has
+            moved with in this resolution (a hold between does not reset it)."""
+            man = self.manoeuvres.get(x)
+            return man is None or (man.sense or man.committed) * sense >= 0 or x in self._reversing
+
         def goes_with(x: int, sense: int, side: dict[int, set[int]]) -> bool:
             """Whether all of x's partners beyond it on that side go `sense`,
-            and so may x, without reversing what it was told."""
-            man = self.manoeuvres.get(x)
-            return (all(senses[j] == sense for j in side.get(x, ()))
-                    and (man is None or man.sense * sense >= 0 or x in self._reversing))
+            and so may x."""
+            return all(senses[j] == sense for j in side.get(x, ())) and may(x, sense)
 
         for x in g.members:
             man = self.manoeuvres.get(x)
-            if man is not None and man.sense * senses[x] < 0 and x not in self._reversing:
+            if not may(x, senses[x]):
                 senses[x] = 0      # a new place in a deep stack weakens a sense, never reverses it
             if senses[x] != 0 and (man is None or man.sense != senses[x]) and not room(x, senses[x]):
                 senses[x] = 0
         for upper, lower in g.edges:
             if senses[upper] > senses[lower] or (senses[upper] == senses[lower] != 0):
                 continue
-            if not g.below.get(lower) and room(lower, -1):
+            if not g.below.get(lower) and room(lower, -1) and may(lower, -1):
                 senses[lower] = -1
-            elif not g.above.get(upper) and room(upper, +1):
+            elif not g.above.get(upper) and room(upper, +1) and may(upper, +1):
                 senses[upper] = +1
             elif goes_with(lower, -1, g.below) and room(lower, -1):
                 senses[lower] = -1     # a deep stack: it descends above the ones that descend under it
@@ -460,7 +465,8 @@ class Tcas:
             stack = frozenset((j, senses.get(j, 0)) for j in mates)
             if prev is not None and (x not in alt or (same and stack == prev.stack)):
                 # not heard (coast on what it was told), or nothing changed around it
-                man = prev if same else _Manoeuvre(sense, prev.target, mates, prev.start_alt)
+                man = prev if same else _Manoeuvre(sense, prev.target, mates, prev.start_alt,
+                                                   committed=sense or prev.committed)
             else:
                 # Worked out again when its partners or their senses change (one
                 # may have become the middle of a stack), from where the
@@ -500,7 +506,8 @@ class Tcas:
                         target = min(target, max(prev.target, min([alt[x], *guard])))
                 target = float(min(max(target, s.min_altitude), s.max_altitude))
                 man = _Manoeuvre(sense, target, mates | (prev.intruders if prev else frozenset()), own,
-                                 prev.cycles if same else 0, prev.reported if same else False, stack)
+                                 prev.cycles if same else 0, prev.reported if same else False, stack,
+                                 sense or (prev.committed if prev else 0))
             # In a stack of four or more, stay ALIM (and the third) beyond the
             # partners that go the same way (their targets were set first), kept or not.
             if sense > 0:

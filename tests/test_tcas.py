@@ -356,7 +356,8 @@ def check_properties(flyers, losses, decisions, two: bool, stacks: bool = False)
         for x, s_ in sn.items():
             if x in last:
                 assert s_ * last[x] >= 0, f"sysid {x} reversed {last[x]} -> {s_}"
-            last[x] = s_
+            if s_ != 0:
+                last[x] = s_      # -1, 0, +1 over cycles is a reversal too
         for x in d.returning:
             last.pop(x, None)
         for a, b, _ in d.new_ra:
