@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import time
 from dataclasses import dataclass, field, replace
 
 from ..allocation import Candidate, Job, allocate
@@ -26,19 +27,27 @@ from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, route_timing
 from .avoidance import AdvisoryRecord, Avoidance
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
-from .phases import PhaseClock
+from .phases import PhaseClock, PhaseSample
 from .state import Aircraft, RunState, Task
 from .timeline import Timeline
 
 CONTROL_PERIOD = 0.2      # mission seconds between control cycles
 LAUNCH_ATTEMPTS = 4       # standby uploads + launch commands before an aircraft is counted out
 LAUNCH_RETRY_WAIT = 3.0   # mission seconds between two launch attempts
+DEPARTURE_WAIT = 60.0     # mission seconds a launch waits at most for its departure to clear
 STALE_CURRENT_S = 2.0     # mission s after a start before MISSION_CURRENT counts as progress
 BANK_LIMIT_DEG = 35.0     # planning assumption for the turn radius outside zones
 
 
 class RunError(MavcoopError):
     pass
+
+
+def _cpu_timed(fn, *args):
+    """fn(*args) and the CPU seconds this thread spent on it."""
+    t0 = time.thread_time()
+    result = fn(*args)
+    return result, time.thread_time() - t0
 
 
 @dataclass(frozen=True)
@@ -96,11 +105,14 @@ class MissionController:
         self._background: set[asyncio.Task] = set()
         self._started = False
         self._initialised = False   # every aircraft was sent to its standby point (step 2)
+        self._departing: set[str] = set()   # aircraft whose launch is under way
+        self._t_end = math.inf             # mission time the run gives up at (set by run)
         self._replan_needed = False
         self._death_pending: list[str] = []
         self._stop = asyncio.Event()
         self._flying: dict[str, tuple[int, bool]] = {}   # name -> (landed state, armed)
         self._planned_version = -1
+        self._changed_while_planning = False
         self._started_at: dict[str, float] = {}   # aircraft -> when its task mission started
         self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
         self.finished_reason = ""
@@ -149,6 +161,9 @@ class MissionController:
 
     # -- run -----------------------------------------------------------------------
     async def run(self) -> None:
+        # --max-duration bounds the whole run, waiting for the fleet and
+        # launching it included, whatever the fleet's size.
+        self._t_end = self.now() + self.options.max_duration
         await self._wait_for_fleet()
         tcas_task = self._spawn(self.avoidance.run()) if self.avoidance is not None else None
         self._spawn(self._initialise())
@@ -164,7 +179,8 @@ class MissionController:
             await asyncio.gather(*self._background, return_exceptions=True)
 
     async def _wait_for_fleet(self) -> None:
-        deadline = self.now() + self.options.fleet_timeout
+        start = self.now()
+        deadline = min(start + self.options.fleet_timeout, self._t_end)
         missing = set(self.state.aircraft)
         while True:
             for ac in self.state.aircraft.values():
@@ -183,37 +199,59 @@ class MissionController:
             if self.now() > deadline:
                 names = ", ".join(f"{n} (sysid {self.state.aircraft[n].spec.sysid})"
                                   for n in sorted(missing))
+                limit = ("--max-duration" if deadline == self._t_end else "the fleet timeout")
                 raise RunError(f"no heartbeat and position from {names} within "
-                               f"{self.options.fleet_timeout:.0f} s of mission time")
+                               f"{self.now() - start:.0f} s of mission time ({limit})")
             await self.clock.sleep(0.1)
 
     # -- step 2: initialisation ----------------------------------------------------
     async def _initialise(self) -> None:
-        first = True
-        for ac in self.state.aircraft.values():
-            if not first:
+        """Send every aircraft to its standby point, one launch every
+        launch_interval in fleet order. Launches overlap: a multirotor's
+        climb is flight time, not a reason to keep the rest of the fleet on
+        the ground. An aircraft whose departure is not clear yet (see
+        _first_clear) lets the next one whose departure is clear go
+        first; after DEPARTURE_WAIT s without a launch, the first waiting
+        one goes anyway."""
+        pending = list(self.state.aircraft.values())
+        launches: list[asyncio.Task] = []
+        last = self.now()
+        while pending:
+            ac = self._first_clear(pending)
+            if ac is None and self.now() - last >= DEPARTURE_WAIT:
+                ac = pending[0]
+            if ac is None:
+                await self.clock.sleep(0.5)
+                continue
+            pending.remove(ac)
+            self._departing.add(ac.name)
+            launches.append(self._spawn(self._launch_then_leave(ac)))
+            last = self.now()
+            if pending:
                 await self.clock.sleep(self.mission.launch_interval)
-            first = False
-            await self._departure_clear(ac)
-            await self._launch_with_retries(ac)
+        await asyncio.gather(*launches)
         self._initialised = True
 
-    async def _departure_clear(self, ac: Aircraft, limit: float = 60.0) -> None:
-        """Hold a take-off while an aircraft launched before it is still in the
-        air within 3 x DMOD of where it stands (a multirotor climbing over the
-        field): taking off under it would start with a conflict that a
-        vertical manoeuvre cannot solve while both hover. At most `limit`
-        mission seconds."""
-        v = self.vehicle(ac)
-        if v.airborne or not v.has_position:
-            return
+    async def _launch_then_leave(self, ac: Aircraft) -> None:
+        try:
+            await self._launch_with_retries(ac)
+        finally:
+            self._departing.discard(ac.name)
+
+    def _first_clear(self, pending: list[Aircraft]) -> Aircraft | None:
+        """The first of `pending` that may take off now: none would take off
+        under (within 3 x DMOD of) an aircraft launching or in the air (a
+        multirotor climbing over the field): a conflict that a vertical
+        manoeuvre cannot solve while both hover."""
         radius = 3 * self.mission.tcas.dmod
-        end = self.now() + limit
-        while self.now() < end and any(
-                b is not ac and b.launched and self.vehicle(b).airborne
-                and math.hypot(self.vehicle(b).x - v.x, self.vehicle(b).y - v.y) < radius
-                for b in self.state.aircraft.values()):
-            await self.clock.sleep(0.5)
+        above = [(self.vehicle(b).x, self.vehicle(b).y) for b in self.state.aircraft.values()
+                 if b.name in self._departing or (b.launched and self.vehicle(b).airborne)]
+        for ac in pending:
+            v = self.vehicle(ac)
+            if v.airborne or not v.has_position or not any(
+                    math.hypot(x - v.x, y - v.y) < radius for x, y in above):
+                return ac
+        return None
 
     async def _launch_with_retries(self, ac: Aircraft) -> None:
         """A bad link can defeat one launch (its upload or a command fails
@@ -280,7 +318,7 @@ class MissionController:
 
     # -- the control cycle -----------------------------------------------------------
     async def _control_loop(self) -> None:
-        t_end = self.now() + self.options.max_duration
+        t_end = self._t_end
         last = self.now()
         while not self._stop.is_set():
             now = self.now()
@@ -606,7 +644,7 @@ class MissionController:
             return task.lanes[task.next_lane].start
         return self.mission.task_point(task.spec)
 
-    def _decide(self, now: float) -> list[tuple[Aircraft, Task, str]]:
+    async def _decide(self, now: float, sample: PhaseSample) -> list[tuple[Aircraft, Task, str]]:
         """Algorithm 1: each unallocated task to the idle aircraft of least cost."""
         idle = [a for a in self.state.aircraft.values() if a.idle]
         open_tasks = [t for t in self.state.tasks.values()
@@ -616,14 +654,14 @@ class MissionController:
         jobs = [Job(t.name, self._entry(t), t.spec.priority, t.spec.aircraft_type, t.spec.needs)
                 for t in open_tasks]
         if len(open_tasks) > len(idle):
-            return self._decide_routes(now, idle, open_tasks)
+            return await self._decide_routes(now, idle, open_tasks, sample)
         assignments = allocate(candidates, jobs, self.mission.priority_weight)
         works = {t.name: self._work(t) for t in open_tasks}
         if not all(one_task_feasible(self._router_vehicle(self.state.aircraft[a.aircraft]),
                                      works[a.task]) for a in assignments):
             # Some aircraft cannot finish its task with the reserve to get back:
             # the paper's greedy again, among the pairs its battery allows.
-            return self._decide_routes(now, idle, open_tasks)
+            return await self._decide_routes(now, idle, open_tasks, sample)
         decisions = []
         spare = [a for a in idle if a.name not in {x.aircraft for x in assignments}]
         for a in assignments:
@@ -678,20 +716,29 @@ class MissionController:
         self.state.set_task(now, task, TaskStatus.ALLOCATED, f"split into {', '.join(task.parts)}")
         return decisions
 
-    def _decide_routes(self, now: float, idle: list[Aircraft],
-                       open_tasks: list[Task]) -> list[tuple[Aircraft, Task, str]]:
+    async def _decide_routes(self, now: float, idle: list[Aircraft], open_tasks: list[Task],
+                             sample: PhaseSample) -> list[tuple[Aircraft, Task, str]]:
         """More tasks than idle aircraft: plan an ordered route per aircraft
         (regret insertion and local moves, the file's objective, endurance
         with the way back to standby) and start each idle aircraft on its
         first task; working aircraft take part from where their task ends,
-        so the tasks planned after it wait for them."""
+        so the tasks planned after it wait for them.
+
+        The search runs in a worker thread: for a large fleet it takes
+        seconds, which must not stop the event loop reading telemetry and
+        running TCAS meanwhile. The phase's compute counts that thread's own
+        CPU time, not the wall time it shared with the loop."""
         m = self.mission
         busy = [a for a in self.state.aircraft.values()
                 if a.status is AircraftStatus.WORKING and a.task is not None]
         vehicles = [self._router_vehicle(ac) for ac in idle]
         vehicles += [self._router_vehicle(ac, self.state.tasks[ac.task].lanes[-1].end) for ac in busy]
         works = [self._work(t) for t in open_tasks]
-        plan = plan_fleet(vehicles, works, Objective(m.objective.value), m.priority_weight)
+        waited, version = time.perf_counter(), self.state.version
+        plan, cpu = await asyncio.to_thread(_cpu_timed, plan_fleet, vehicles, works,
+                                            Objective(m.objective.value), m.priority_weight)
+        sample.compute += cpu - (time.perf_counter() - waited)
+        self._changed_while_planning |= self.state.version != version
         routes = {name: route for name, route in plan.routes.items() if route}
         self.timeline.add(now, "plan", "planner",
                           f"{m.objective.value}: " + "; ".join(
@@ -753,14 +800,18 @@ class MissionController:
     async def _allocate(self, now: float, phase: str) -> None:
         with self.phases.phase(phase) as sample:
             with PhaseClock.computing(sample):
-                plans = self._commit(now)
-                self._planned_version = self.state.version
+                self._changed_while_planning = False
+                plans = await self._commit(now, sample)
+                # something changed while the routes were searched: look again
+                self._planned_version = -1 if self._changed_while_planning else self.state.version
             await self._start_all(plans)
 
-    def _commit(self, now: float) -> list[tuple[Aircraft, Task, PlannedMission]]:
+    async def _commit(self, now: float, sample: PhaseSample) -> list[tuple[Aircraft, Task, PlannedMission]]:
         """Decide, plan each decision's mission, and set the statuses."""
         plans = []
-        for ac, task, why in self._decide(now):
+        for ac, task, why in await self._decide(now, sample):
+            if not ac.idle or task.status is not TaskStatus.UNALLOCATED:
+                continue   # died or got busy while the routes were searched
             plans.append((ac, task, self._plan_task(ac, task)))
             ac.task, task.aircraft = task.name, ac.name
             self.state.set_task(now, task, TaskStatus.ALLOCATED, f"to {ac.name}")
@@ -838,7 +889,7 @@ class MissionController:
                         self.state.set_task(now, task, TaskStatus.UNALLOCATED,
                                             f"removed from dead aircraft; resume at lane "
                                             f"{task.next_lane + 1}")
-                plans = self._commit(now)
+                plans = await self._commit(now, sample)
             await self._start_all(plans)
 
     def _finished(self) -> bool:
