@@ -408,10 +408,18 @@ def polygon_lanes(
             lanes.append(Lane(index, point(a, c), point(b, c)))
         return lanes
 
-    options = [plan(ro, rf) for ro in (False, True) for rf in (False, True)]
     if start_near is None:
-        return options[0]
-    return min(options, key=lambda lanes: math.dist(lanes[0].start, start_near))
+        return plan(False, False)
+
+    def first_point(reverse_order: bool, reverse_first: bool) -> tuple[float, float]:
+        c, a0, a1 = rows[order[-1] if reverse_order else order[0]]
+        return point(a1 if reverse_first else a0, c)
+
+    # Only the first point decides between the four starts: build the chosen
+    # plan alone (the first of equals, as min() over all four would).
+    ro, rf = min(((ro, rf) for ro in (False, True) for rf in (False, True)),
+                 key=lambda o: math.dist(first_point(*o), start_near))
+    return plan(ro, rf)
 
 
 def rectangle_vertices(corner1: tuple[float, float],
