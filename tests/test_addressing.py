@@ -51,7 +51,7 @@ def test_the_planner_ignores_replies_addressed_to_another_gcs():
         cmd = CommandTransaction(1, 1, 176, (1.0, LOITER))
         upload = MissionUpload(1, 1, [MissionItem(16), MissionItem(16)])
         for txn in (cmd, upload):
-            hub._active.append((txn, loop.create_future()))
+            hub._track(txn, loop.create_future())
             txn.start(0.0)
 
         def vehicle_says(msg):

@@ -257,7 +257,7 @@ def test_planner_receive_path_survives_any_datagram(rng, n):
         transport = RecordingTransport()
         txns = [MissionUpload(1, 1, _items(rng, 3)), CommandTransaction(2, 1, 176, (1.0, 10.0))]
         for txn in txns:
-            hub._active.append((txn, loop.create_future()))
+            hub._track(txn, loop.create_future())
             txn.start(0.0)
         sources = [(1, 1), (2, 1), (1, 0), (255, 190), (rng.randrange(256), rng.randrange(256))]
         for _ in range(n):

@@ -84,6 +84,8 @@ class Hub:
         self._subscribers: list[Callable[[Any], None]] = []
         self._taps: list[Callable[[Any], None]] = []
         self._active: list[tuple[Transaction, asyncio.Future]] = []
+        # the same transactions by vehicle: each message is offered only to its own
+        self._by_target: dict[int, list[Transaction]] = {}
         self._last_sent: dict[int, float] = {}   # id(transaction) -> wall time it last sent
         self._ticker: asyncio.Task | None = None
         self._beater: asyncio.Task | None = None
@@ -118,6 +120,7 @@ class Hub:
             if not fut.done():
                 fut.cancel()
         self._active.clear()
+        self._by_target.clear()
 
     def tap(self, callback: Callable[[Any], None]) -> None:
         """`callback(msg)` for every authenticated frame heard, including
@@ -149,7 +152,18 @@ class Hub:
             if any(m.get_type() != "BAD_DATA" for m in messages):
                 self._parsers[key] = fresh
                 return messages
-        return parser.parse_buffer(data) or []
+        # parse_buffer() without its second parse_char() when the datagram
+        # held exactly one frame (nearly always on UDP): the same messages
+        first = parser.parse_char(data)
+        if first is None:
+            return []
+        messages = [first]
+        while parser.buf_len():
+            more = parser.parse_char(b"")
+            if more is None:
+                break
+            messages.append(more)
+        return messages
 
     def _on_datagram(self, transport: Transport, data: bytes, address: Address | None) -> None:
         try:
@@ -158,6 +172,7 @@ class Hub:
             self.bad_packets += 1
             return
         now = self.clock.now()
+        finished = False
         for msg in messages:
             if msg.get_type() == "BAD_DATA" or isinstance(msg, MAV.MAVLink_unknown):
                 # an id this dialect lacks has no CRC_EXTRA, so pymavlink hands it up
@@ -186,12 +201,14 @@ class Hub:
                 # forwards it to every link): never ours to answer or act on.
                 self.not_for_us += 1
                 continue
-            for txn, _ in list(self._active):
-                if txn.target_system == src and not txn.done:
+            for txn in tuple(self._by_target.get(src, ())):
+                if not txn.done:
                     self._send_all(src, txn.handle(msg, now))
+                    finished |= txn.done
             for callback in self._subscribers:
                 callback(msg)
-        self._reap()
+        if finished:
+            self._reap()
 
     def _for_us(self, msg) -> bool:
         """Broadcast (target 0) or addressed to this GCS; messages without a
@@ -265,11 +282,17 @@ class Hub:
     async def run(self, txn: Transaction):
         """Start a protocol transaction and wait for its outcome."""
         fut: asyncio.Future = asyncio.get_running_loop().create_future()
-        self._active.append((txn, fut))
-        self._last_sent[id(txn)] = time.monotonic()
+        self._track(txn, fut)
         self._send_all(txn.target_system, txn.start(self.clock.now()))
         self._reap()
         return await fut
+
+    def _track(self, txn: Transaction, fut: asyncio.Future) -> None:
+        """Hold `txn` in flight: ticked, offered its vehicle's messages, and
+        `fut` given its outcome."""
+        self._active.append((txn, fut))
+        self._by_target.setdefault(txn.target_system, []).append(txn)
+        self._last_sent[id(txn)] = time.monotonic()
 
     def in_flight(self, kind: type) -> int:
         """How many transactions of this kind are still running."""
@@ -282,6 +305,11 @@ class Hub:
                 if not fut.done():
                     fut.set_result(txn.outcome)
                 self._last_sent.pop(id(txn), None)
+                mine = self._by_target.get(txn.target_system)
+                if mine is not None:
+                    mine.remove(txn)
+                    if not mine:
+                        del self._by_target[txn.target_system]
             else:
                 still.append((txn, fut))
         self._active = still

@@ -7,6 +7,8 @@ import struct
 from pathlib import Path
 from typing import BinaryIO, Callable
 
+_STAMP = struct.Struct(">Q").pack   # written once per message heard or sent
+
 
 class TlogWriter:
     def __init__(self, path: Path | str, unix_time: Callable[[], float]) -> None:
@@ -17,7 +19,7 @@ class TlogWriter:
         self.records = 0
 
     def write(self, packet: bytes) -> None:
-        self._file.write(struct.pack(">Q", int(self._unix_time() * 1e6)) + packet)
+        self._file.write(_STAMP(int(self._unix_time() * 1e6)) + packet)
         self.records += 1
 
     def close(self) -> None:

@@ -59,6 +59,7 @@ class RunState:
     tasks: dict[str, Task]
     timeline: Timeline
     version: int = 0     # bumped on every status change: "has anything changed?"
+    _by_sysid: dict[int, Aircraft] = field(default_factory=dict, repr=False)
 
     def set_aircraft(self, now: float, ac: Aircraft, status: AircraftStatus, why: str) -> None:
         if ac.status is status:
@@ -75,7 +76,8 @@ class RunState:
         self.version += 1
 
     def by_sysid(self, sysid: int) -> Aircraft | None:
-        for ac in self.aircraft.values():
-            if ac.spec.sysid == sysid:
-                return ac
-        return None
+        """Called for every message heard: a dict, not a scan of the fleet."""
+        index = self._by_sysid
+        if len(index) != len(self.aircraft):
+            index = self._by_sysid = {ac.spec.sysid: ac for ac in self.aircraft.values()}
+        return index.get(sysid)
