@@ -23,14 +23,35 @@ _HEADER = struct.Struct("<HHH")   # document id, chunk index, chunk count
 CHUNK = 128 - _HEADER.size
 
 
+_TUNNEL = MAV.MAVLink_tunnel_message
+_FRAME_HEADER = struct.Struct("<BBBBBBBHB")   # MAVLink 2: magic, len, flags x2, seq, sysid, compid, msgid
+_TUNNEL_FIELDS = struct.Struct("<HBBB")       # payload_type, target system, component, payload_length
+_CRC = struct.Struct("<H")
+
+
+def tunnel_frame(seq: int, payload: bytes) -> bytes:
+    """The MAVLink 2 TUNNEL frame (from and to the planner) pymavlink would
+    pack for `payload` (<= 128 bytes): the journal writes one per timeline
+    event, inside the phases being timed, and pymavlink's general packing
+    (a 128-element list, trailing zeros stripped one by one in Python)
+    cost several times the compression. Byte for byte the same frame
+    (tests/test_journal_frames.py)."""
+    body = _TUNNEL_FIELDS.pack(PAYLOAD_TYPE, GCS_SYSID, GCS_COMPID, len(payload)) + payload
+    body = body[:max(1, len(body.rstrip(b"\0")))]    # MAVLink 2 truncates trailing zero bytes
+    header = _FRAME_HEADER.pack(MAV.PROTOCOL_MARKER_V2, len(body), 0, 0, seq, GCS_SYSID, GCS_COMPID,
+                                _TUNNEL.id & 0xFFFF, _TUNNEL.id >> 16)
+    crc = MAV.x25crc(header[1:] + body + bytes((_TUNNEL.crc_extra,))).crc
+    return header + body + _CRC.pack(crc)
+
+
 class JournalWriter:
     """Packs documents into TUNNEL packets and hands them to `write` (the
     tlog's writer)."""
 
     def __init__(self, write: Callable[[bytes], None]) -> None:
         self._write = write
-        # An encoder of its own: the hub's sequence numbers stay those of the wire.
-        self._mav = MAV.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
+        # A sequence of its own: the hub's sequence numbers stay those of the wire.
+        self._seq = 0
         self._next_id = 0
 
     def record(self, kind: str, **data: Any) -> None:
@@ -39,12 +60,8 @@ class JournalWriter:
         self._next_id = (self._next_id + 1) & 0xFFFF
         chunks = [blob[i:i + CHUNK] for i in range(0, len(blob), CHUNK)] or [b""]
         for k, part in enumerate(chunks):
-            payload = _HEADER.pack(doc, k, len(chunks)) + part
-            msg = MAV.MAVLink_tunnel_message(GCS_SYSID, GCS_COMPID, PAYLOAD_TYPE, len(payload),
-                                             list(payload.ljust(128, b"\0")))
-            packet = msg.pack(self._mav)
-            self._mav.seq = (self._mav.seq + 1) % 256
-            self._write(packet)
+            self._write(tunnel_frame(self._seq, _HEADER.pack(doc, k, len(chunks)) + part))
+            self._seq = (self._seq + 1) % 256
 
 
 class JournalReader:
