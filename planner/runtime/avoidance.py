@@ -257,17 +257,19 @@ class Avoidance:
                 fresh[sysid] = (v, self._adsb(sysid, msg, now - v.position_time))
         # Each report is packed once and the same frame goes to every aircraft
         # it is relayed to (it has no target): N packs a round, not N x 25.
-        # Packed, and sent to each, in sysid order, so that signed frames
-        # reach every vehicle with increasing timestamps.
-        frames = {sid: self.hub.pack(fresh[sid][1]) for sid in sorted(fresh)}
+        # Not when signing: each frame's timestamp must be newer than every
+        # frame sent before it on the link (vehicles behind one radio hear
+        # them all), so each is packed as it goes out.
+        frames = {} if self.hub.signing is not None else {
+            sid: self.hub.pack(fresh[sid][1]) for sid in fresh}
         for me in fleet:
             mine = self.telemetry.get(me)
             if me not in fresh or me not in self.hub.routes:
                 continue
             others = sorted((r, sid) for sid, (v, _) in fresh.items()
                             if sid != me and (r := math.hypot(v.x - mine.x, v.y - mine.y)) <= RELAY_RANGE)
-            for sid in sorted(sid for _, sid in others[:MAX_TRAFFIC]):
-                if self.hub.send_raw(me, frames[sid]):
+            for _, sid in others[:MAX_TRAFFIC]:
+                if self.hub.send_raw(me, frames[sid]) if frames else self.hub.send(me, fresh[sid][1]):
                     self.stats.adsb_sent += 1
 
     @staticmethod
