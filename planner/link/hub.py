@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import struct
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol
@@ -49,6 +50,35 @@ class Route:
     transport: Transport
     address: Address | None
     last_heard: float
+
+
+_FRAME_HEADER = struct.Struct("<BBBBBBBHB")   # MAVLink 2: magic, len, flags x2, seq, sysid, compid, msgid
+_CRC = struct.Struct("<H")
+
+
+def _payload(mav, crc_extra: int, payload: bytes, force_mavlink1: bool = False) -> bytes:
+    """Stands in for MAVLink_message._pack: hands back the payload the
+    generated pack() built, unframed."""
+    return payload
+
+
+def frame_v2(msg, seq: int, sysid: int, compid: int) -> bytes:
+    """The unsigned MAVLink 2 frame pymavlink's MAVLink.send() would write
+    for `msg`: the message's own generated pack() builds the payload, the
+    framing (zero truncation, header, CRC with CRC_EXTRA) is done here in a
+    few C calls instead of pymavlink's Python loops. About a third of the
+    CPU of a mission item's round trip through the planner went there.
+    Byte for byte pymavlink's frame (tests/test_hub_framing.py)."""
+    msg._pack = _payload
+    try:
+        payload = msg.pack(None)
+    finally:
+        del msg._pack
+    body = payload[:max(1, len(payload.rstrip(b"\0")))]   # MAVLink 2 truncates trailing zero bytes
+    kind = type(msg)   # the class's id: COLLISION has a field called id
+    header = _FRAME_HEADER.pack(MAV.PROTOCOL_MARKER_V2, len(body), 0, 0, seq, sysid, compid,
+                                kind.id & 0xFFFF, kind.id >> 16)
+    return header + body + _CRC.pack(MAV.x25crc(header[1:] + body + bytes((kind.crc_extra,))).crc)
 
 
 class _Capture:
@@ -223,8 +253,12 @@ class Hub:
     def pack(self, msg) -> bytes:
         if self.signing is not None:
             self.signing.prepare(self.encoder)
-        self.encoder.send(msg)
-        return self._sink.buf
+            self.encoder.send(msg)
+            return self._sink.buf
+        enc = self.encoder
+        data = frame_v2(msg, enc.seq, enc.srcSystem, enc.srcComponent)
+        enc.seq = (enc.seq + 1) % 256
+        return data
 
     def send(self, sysid: int, msg) -> bool:
         """Send `msg` to vehicle `sysid` along its learned route."""
