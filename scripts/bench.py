@@ -53,9 +53,16 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def start(*args: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, *args], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+def start(*args: str, log: Path | None = None) -> subprocess.Popen:
+    """`python ARGS`; output to `log` when given: a pipe nobody reads until
+    the end fills (64 KB) and then blocks the process on its next print."""
+    out = open(log, "w") if log is not None else subprocess.PIPE
+    try:
+        return subprocess.Popen([sys.executable, *args], cwd=ROOT, stdout=out,
+                                stderr=subprocess.STDOUT, text=True)
+    finally:
+        if log is not None:
+            out.close()
 
 
 def stop(*procs: subprocess.Popen) -> None:
@@ -69,11 +76,12 @@ def stop(*procs: subprocess.Popen) -> None:
             p.kill()
 
 
-def sitl_for(mission, port: int, speedup: float, *extra: str) -> subprocess.Popen:
+def sitl_for(mission, port: int, speedup: float, *extra: str, log: Path | None = None) -> subprocess.Popen:
     h = mission.home
     fleet = [x for a in sorted(mission.aircraft, key=lambda a: a.sysid) for x in ("--vehicle", a.type.value)]
     return start("-m", "sitl", "--home", f"{h.lat},{h.lon},{h.alt}", *fleet, "--speedup", str(speedup),
-                 "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0", *extra)
+                 "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0", *extra,
+                 log=log if log is not None else Path(os.devnull))
 
 
 # ---------------------------------------------------------------------- phases + replanning
@@ -255,7 +263,7 @@ def bench_transfer(sizes: list[int], repeats: int) -> dict:
     (ours, MAVSDK, ours, ...), `repeats` transfers each per turn."""
     gcs, api = free_udp_port(), free_udp_port()
     sitl = start("-m", "sitl", "--vehicle", "fixedwing", "--home", "43.5645,1.4790,150",
-                 "--gcs", f"udp:127.0.0.1:{gcs}", "--api-port-base", str(api))
+                 "--gcs", f"udp:127.0.0.1:{gcs}", "--api-port-base", str(api), log=Path(os.devnull))
     runs: dict[str, list[dict]] = {"ours": [], "mavsdk": []}
     try:
         for _ in range(2):
@@ -352,6 +360,20 @@ def gpi_periods(tlog: Path, t0: float) -> dict:
             "p99_worst_s": max(p99) if p99 else float("nan")}
 
 
+def parking(mission) -> list[str]:
+    """Each vehicle parked on its own standby circle (its west point, facing
+    north: a fixed wing's take-off runs along the clockwise circle), as a
+    fleet spread over its area would be: the window then holds launch,
+    standby, the first allocation and the task uploads, instead of minutes
+    of flight from one field to standby points kilometres away. The standby
+    points stay 250 m apart, so no departure waits on a neighbour."""
+    out = []
+    for a in sorted(mission.aircraft, key=lambda a: a.sysid):
+        wp = mission.waypoint(a.standby)
+        out.append(f"--place={wp.x - mission.loiter_radius:.0f},{wp.y:.0f},0")   # "=": x may be < 0
+    return out
+
+
 def bench_scale_point(n: int, window: float, seed: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"scale{n}.xml"
@@ -359,40 +381,99 @@ def bench_scale_point(n: int, window: float, seed: int) -> dict:
         from planner.mission.xmlio import load_mission
         mission = load_mission(path)
         port = free_udp_port()
-        sitl = sitl_for(mission, port, 1.0)
+        sitl_log = Path(tmp) / "sitl.out"
+        sitl = sitl_for(mission, port, 1.0, *parking(mission), log=sitl_log)
+        planner_log = Path(tmp) / "planner.out"
         planner = start("-m", "planner", "run", str(path), "--connect", f"udpin:127.0.0.1:{port}",
-                        "--speedup", "1", "--out", tmp, "--max-duration", str(window))
+                        "--speedup", "1", "--out", tmp, "--max-duration", str(window), log=planner_log)
         c0 = {p.pid: cpu_seconds(p.pid) for p in (sitl, planner)}
-        t0 = time.monotonic()
+        t0 = time.time()
         rss = {sitl.pid: 0, planner.pid: 0}
-        c1 = dict(c0)
-        while planner.poll() is None and time.monotonic() - t0 < window + 60:
+        samples = [(t0, c0[planner.pid], c0[sitl.pid])]   # (unix time, planner CPU s, SITL CPU s)
+        # Sampled until the planner's run ends: it writes its summary, then
+        # draws its report (maps, Gantt chart: minutes for 100 aircraft on a
+        # loaded machine), which the bench does not wait for.
+        run_file = Path(tmp) / f"scale{n}-run.json"
+        while planner.poll() is None and time.time() - t0 < window + 300 and not run_file.exists():
             for p in (sitl, planner):
                 try:
                     rss[p.pid] = max(rss[p.pid], rss_kb(p.pid))
                 except OSError:
                     pass
-            c1 = {p.pid: cpu_seconds(p.pid) for p in (sitl, planner) if p.poll() is None}
+            try:
+                samples.append((time.time(), cpu_seconds(planner.pid), cpu_seconds(sitl.pid)))
+            except OSError:
+                pass
             time.sleep(0.5)
-        wall = time.monotonic() - t0
-        c_sitl = cpu_seconds(sitl.pid) - c0[sitl.pid]
-        c_planner = c1.get(planner.pid, c0[planner.pid]) - c0[planner.pid]
-        out, _ = planner.communicate(timeout=120)
-        stop(sitl)
-        summary = json.loads((Path(tmp) / f"scale{n}-run.json").read_text())
-        started = sum(1 for e in summary["timeline"] if e["kind"] in ("allocate", "start"))
+        summary = None
+        for _ in range(100):   # the summary may be mid-write
+            try:
+                summary = json.loads(run_file.read_text())
+                break
+            except (OSError, ValueError):
+                if planner.poll() is not None and not run_file.exists():
+                    break
+                time.sleep(0.2)
+        stop(planner, sitl)
+        if summary is None:
+            raise SystemExit(f"bench: the {n}-aircraft planner wrote no report:\n"
+                             f"{planner_log.read_text()[-3000:]}\nSITL:\n{sitl_log.read_text()[-2000:]}")
+        events = summary["timeline"]
+        first = lambda kind: min((e["time"] for e in events if e["kind"] == kind), default=float("nan"))  # noqa: E731
+        last = lambda kind: max((e["time"] for e in events if e["kind"] == kind), default=float("nan"))  # noqa: E731
+        started = sum(1 for e in events if e["kind"] == "start")
+        task_uploads = [u for u in summary["uploads"] if u["time"] >= first("allocate")]
+        end = next((e["time"] for e in events if e["kind"] == "end"), float("nan"))
+        # the planner's run: from its start to its "end" (1x: mission s are wall s)
+        run_end = summary["unix_start"] + end if end == end else samples[-1][0]
+        tw, c_planner, c_sitl = max((x for x in samples if x[0] <= run_end), key=lambda x: x[0])
+        wall = tw - t0
+        c_planner -= c0[planner.pid]
+        c_sitl -= c0[sitl.pid]
         periods = gpi_periods(Path(tmp) / f"scale{n}.tlog", summary["unix_start"])
         tcas = tcas_period(summary["tcas"])
         return {"aircraft": n, "tasks": 3 * n, "window_s": wall,
                 "planner_cpu_per_s": c_planner / wall, "sitl_cpu_per_vehicle": c_sitl / wall / n,
-                "messages_per_s": summary["link"]["received"] / wall,
+                "messages_per_s": summary["link"]["received"] / (end if end == end else wall),
                 "planner_rss_mb": rss[planner.pid] / 1024, "sitl_rss_mb": rss[sitl.pid] / 1024,
                 "tcas_cycles": tcas.get("count", 0), "tcas_missed": tcas.get("missed", 0),
                 "tcas_p99_late_ms": tcas.get("p99_late", float("nan")) * 1e3,
                 "gpi_p99_median_s": periods["p99_median_s"], "gpi_p99_worst_s": periods["p99_worst_s"],
                 "task_events": started,
+                "fleet_heard_s": last("connect") if sum(e["kind"] == "connect" for e in events) == n else float("nan"),
+                "launched": sum(1 for e in events if e["kind"] == "launch"), "last_launch_s": last("launch"),
+                "first_allocation_s": first("allocate"), "allocated": sum(e["kind"] == "allocate" for e in events),
+                "task_missions_started": started, "task_uploads": len(task_uploads),
+                "task_uploads_ok": sum(u["result"] == "success" for u in task_uploads),
+                "task_upload_items": sum(u["items"] for u in task_uploads),
+                **first_allocation(events, summary["uploads"]),
+                "starting_phase": summary["phases"].get("starting"),
+                "planner_end_s": end, "max_duration_s": window,
                 "tcas_held": tcas.get("count", 0) > 0 and tcas.get("missed", 0) == 0,
                 "telemetry_held": periods["p99_worst_s"] < 2 * GPI_PERIOD}
+
+
+def first_allocation(events: list[dict], uploads: list[dict]) -> dict:
+    """The fleet's first allocation: how many aircraft it gave a task, and
+    how long until the last of their task missions was accepted and started
+    (mission s), with those uploads' outcomes."""
+    t0 = min((e["time"] for e in events if e["kind"] == "allocate"), default=None)
+    if t0 is None:
+        return {"first_allocated": 0, "first_started": 0, "first_uploads_ok": 0, "first_upload_items": 0,
+                "first_allocation_to_started_s": float("nan")}
+    given = {e["subject"] for e in events if e["kind"] == "allocate" and e["time"] == t0}
+    started: dict[str, float] = {}
+    for e in events:
+        if e["kind"] == "start" and e["subject"] in given and e["time"] >= t0:
+            started.setdefault(e["subject"], e["time"])
+    mine = {}
+    for u in uploads:
+        if u["aircraft"] in given and u["time"] >= t0:
+            mine.setdefault(u["aircraft"], u)
+    return {"first_allocated": len(given), "first_started": len(started),
+            "first_uploads_ok": sum(u["result"] == "success" for u in mine.values()),
+            "first_upload_items": sum(u["items"] for u in mine.values()),
+            "first_allocation_to_started_s": (max(started.values()) - t0) if started else float("nan")}
 
 
 def tcas_period(tcas: dict | None) -> dict:
@@ -465,7 +546,7 @@ def table(result: dict) -> str:
                      f"{s['ours_upload_ms'] / s['mavsdk_upload_ms']:>6.2f}{s['ours_download_ms']:>10.1f} "
                      f"{s['mavsdk_download_ms']:>12.1f} {s['ours_download_ms'] / s['mavsdk_download_ms']:>6.2f}"
                      f"{s['floor_ms']:>12.1f} {s['ours_upload_ms'] / s['floor_ms']:>16.2f}")
-    lines += ["", "== scale at 1x (N aircraft, 3N tasks, fixed window) ==",
+    lines += ["", "== scale at 1x (N aircraft, 3N tasks, each parked on its standby circle; window 60 + N s) ==",
               f"{'N':>4}{'planner CPU':>12}{'SITL CPU/veh':>13}{'msg/s':>8}{'planner MB':>11}{'SITL MB':>9}"
               f"{'TCAS cycles':>12}{'missed':>7}{'GPI p99 worst s':>16}{'periods held':>13}"]
     for p in result["scale"]["points"]:
@@ -473,11 +554,21 @@ def table(result: dict) -> str:
         lines.append(f"{p['aircraft']:>4}{p['planner_cpu_per_s']:>12.3f}{p['sitl_cpu_per_vehicle']:>13.4f}"
                      f"{p['messages_per_s']:>8.0f}{p['planner_rss_mb']:>11.1f}{p['sitl_rss_mb']:>9.1f}"
                      f"{p['tcas_cycles']:>12}{p['tcas_missed']:>7}{p['gpi_p99_worst_s']:>16.3f}{held:>13}")
+    lines += ["", f"{'N':>4}{'fleet heard s':>14}{'launched':>9}{'1st alloc s':>12}{'given':>6}"
+                  f"{'uploads ok':>11}{'items':>6}{'all started s':>14}{'starting compute/wall ms':>26}"]
+    for p in result["scale"]["points"]:
+        st = p["starting_phase"] or {}
+        lines.append(f"{p['aircraft']:>4}{p['fleet_heard_s']:>14.1f}{p['launched']:>9}"
+                     f"{p['first_allocation_s']:>12.1f}{p['first_allocated']:>6}"
+                     f"{p['first_uploads_ok']:>7}/{p['first_allocated']:<3}{p['first_upload_items']:>6}"
+                     f"{p['first_allocation_to_started_s']:>14.2f}"
+                     f"{st.get('compute_ms', float('nan')):>14.1f} / {st.get('wall_ms', float('nan')):<9.1f}")
     g = result["scale"]["growth"]
     lines.append("growth with N (exponent b of ~N^b): " + ", ".join(f"{k} {v:.2f}" for k, v in g.items()))
     m = result["machine"]
     lines += ["", f"machine: {m['cpu']}, {m['cores_usable']} usable cores, Python {m['python']}, "
-                  f"numpy {m['numpy']}, pymavlink {m['pymavlink']}, load at start {m['loadavg_at_start']}"]
+                  f"numpy {m['numpy']}, pymavlink {m['pymavlink']}, load at start {m['loadavg_at_start']}, "
+                  f"at end {[round(x, 2) for x in m.get('loadavg_at_end', [])]}"]
     return "\n".join(lines)
 
 
@@ -488,7 +579,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", default="10,100,1000", help="mission items for the transfer figures")
     ap.add_argument("--repeats", type=int, default=3, help="transfers per size")
     ap.add_argument("--fleets", default="10,30,100", help="fleet sizes for the scale figures")
-    ap.add_argument("--window", type=float, default=0, help="seconds per scale point (0: 50 + 0.7 N)")
+    ap.add_argument("--window", type=float, default=0,
+                    help="seconds per scale point (0: 60 + N: launches 0.5 s apart, then the first "
+                         "allocation and its uploads)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", default=str(ROOT / "out" / "bench.json"))
     ap.add_argument("--worker", choices=("ours", "mavsdk"), help=argparse.SUPPRESS)
@@ -510,7 +603,7 @@ def main(argv: list[str] | None = None) -> int:
     result["transfer"] = bench_transfer(sizes, ns.repeats)
     points = []
     for n in fleets:
-        window = ns.window or 50 + 0.7 * n
+        window = ns.window or 60 + 1.0 * n
         points.append(bench_scale_point(n, window, ns.seed))
         print(f"  scale: {n} aircraft done", file=sys.stderr, flush=True)
     keys = ("planner_cpu_per_s", "messages_per_s", "planner_rss_mb", "sitl_cpu_per_vehicle")
@@ -518,6 +611,7 @@ def main(argv: list[str] | None = None) -> int:
                        "growth": {k: fit_exponent([p["aircraft"] for p in points], [p[k] for p in points])
                                   for k in keys}}
     result["elapsed_s"] = time.monotonic() - t0
+    result["machine"]["loadavg_at_end"] = list(os.getloadavg())
     out = Path(ns.json)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2))

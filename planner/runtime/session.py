@@ -218,9 +218,6 @@ async def run_session(cfg: SessionConfig) -> MissionController:
 def write_report(c: MissionController, cfg: SessionConfig) -> dict[str, Path]:
     out = cfg.out_dir
     paths = {"tlog": out / f"{cfg.mission.name}.tlog"}
-    # The pictures, timeline and phase table come from the log, by the code
-    # `planner replay` runs, so a replay redraws the same files.
-    paths.update(write_run_files(read_log(paths["tlog"]), out, cfg.mission.name))
     summary = {
         "mission": cfg.mission.name,
         "finished": c.finished_reason,
@@ -243,8 +240,14 @@ def write_report(c: MissionController, cfg: SessionConfig) -> dict[str, Path]:
         "link": {"received": c.hub.received, "sent": c.hub.sent, "bad_packets": c.hub.bad_packets},
         "tcas": c.avoidance.summary() if c.avoidance is not None else None,
     }
-    paths["summary"] = out / f"{cfg.mission.name}-run.json"
-    paths["summary"].write_text(json.dumps(summary, indent=2))
+    # The summary first: the pictures of a large fleet take a while to draw,
+    # and a tool that only wants the figures (scripts/bench) need not wait.
+    summary_file = out / f"{cfg.mission.name}-run.json"
+    summary_file.write_text(json.dumps(summary, indent=2))
+    # The pictures, timeline and phase table come from the log, by the code
+    # `planner replay` runs, so a replay redraws the same files.
+    paths.update(write_run_files(read_log(paths["tlog"]), out, cfg.mission.name))
+    paths["summary"] = summary_file
     return paths
 
 
