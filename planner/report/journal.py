@@ -3,7 +3,8 @@ traffic, so that the log alone is enough to replay the run: the mission file
 at the start, every timeline event as it happens, and at the end the lanes,
 advisories and phase timings.
 
-Each record is a JSON document, zlib-compressed and cut into MAVLink TUNNEL
+Each record is a JSON document (zlib-compressed when longer than RAW_UP_TO
+bytes; a short one, a timeline event, as it is) cut into MAVLink TUNNEL
 messages (payload_type 49344, in the range the MAVLink spec leaves to local
 use) from the planner (sysid 255, compid 190) to itself. They are written to
 the log only, never sent on a link. Any MAVLink tool reads past them
@@ -21,6 +22,7 @@ from ..link.wire import GCS_COMPID, GCS_SYSID, MAV
 PAYLOAD_TYPE = 0xC0C0        # 49344: > 32767, a "local" TUNNEL payload type
 _HEADER = struct.Struct("<HHH")   # document id, chunk index, chunk count
 CHUNK = 128 - _HEADER.size
+RAW_UP_TO = 4 * CHUNK        # bytes: shorter documents are not compressed
 
 
 _TUNNEL = MAV.MAVLink_tunnel_message
@@ -55,7 +57,11 @@ class JournalWriter:
         self._next_id = 0
 
     def record(self, kind: str, **data: Any) -> None:
-        blob = zlib.compress(json.dumps({"kind": kind, **data}, allow_nan=True).encode())
+        text = json.dumps({"kind": kind, **data}, allow_nan=True).encode()
+        # Compressing a timeline event (written inside the phases being
+        # timed) cost more than all the rest of its record and saved a
+        # few dozen bytes: short documents go as they are.
+        blob = text if len(text) <= RAW_UP_TO else zlib.compress(text)
         doc = self._next_id
         self._next_id = (self._next_id + 1) & 0xFFFF
         chunks = [blob[i:i + CHUNK] for i in range(0, len(blob), CHUNK)] or [b""]
@@ -84,6 +90,8 @@ class JournalReader:
             return None
         del self._parts[doc]
         try:
-            return json.loads(zlib.decompress(b"".join(parts[i] for i in range(n))))
+            blob = b"".join(parts[i] for i in range(n))
+            # JSON starts with "{"; a zlib stream never does (its first byte is 0x?8)
+            return json.loads(blob if blob[:1] == b"{" else zlib.decompress(blob))
         except (zlib.error, ValueError, KeyError):
             return None
