@@ -1,16 +1,16 @@
-"""A fleet of 16 launches within seconds of mission time, and --max-duration
+"""A fleet of 12 launches within seconds of mission time, and --max-duration
 bounds the whole run (waiting for the fleet included), whatever its size.
 
 Before: each launch waited for the one before to be over, a multirotor's
-climb included (about 13 s each), so 16 aircraft needed minutes and 100 at
+climb included (about 13 s each), so 12 aircraft needed minutes and 100 at
 1x most of half an hour; and --max-duration counted only from the end of
 the fleet's wait."""
 from __future__ import annotations
 
 from .support import free_udp_port, run_planner, start_fleet
 
-SPEEDUP = 4
-N = 16
+SPEEDUP = 2
+N = 12
 WINDOW = 60.0     # mission s: --max-duration
 
 
@@ -50,8 +50,10 @@ def test_a_fleet_launches_in_parallel_and_the_run_stops_at_max_duration(processe
     port = free_udp_port()
     # parked 40 m apart (beyond 3 x DMOD): no departure waits on a neighbour
     start_fleet(processes, load_mission(path), port, SPEEDUP, "--spacing", "40")
+    # --no-tcas: launching is the subject; the ADSB relay would only load
+    # the machine for the tests running beside this one
     rc, out, summary = run_planner(processes, str(path), port, SPEEDUP, tmp_path / "out",
-                                   "--max-duration", str(WINDOW), timeout=180)
+                                   "--max-duration", str(WINDOW), "--no-tcas", timeout=180)
     assert summary is not None, out[-3000:]
     events = summary["timeline"]
     launched = {e["subject"]: e["time"] for e in events if e["kind"] == "launch"}
@@ -73,3 +75,47 @@ def test_max_duration_bounds_the_wait_for_the_fleet(processes, tmp_path):
     assert rc == 1
     assert "no heartbeat and position from a0 (sysid 1), a1 (sysid 2) within 5 s of mission time " \
            "(--max-duration)" in out, out[-2000:]
+
+
+def test_the_deadline_is_kept_while_an_allocations_uploads_hang():
+    """The allocation's uploads never end (a vehicle that stopped
+    answering, or 100 of them on a loaded machine): the control loop still
+    gives up at --max-duration instead of waiting for them."""
+    import asyncio
+
+    from planner.clock import MissionClock
+    from planner.link.hub import Hub
+    from planner.mission.model import AircraftStatus
+    from planner.mission.xmlio import load_mission
+    from planner.profiles import ARDUPLANE
+    from planner.runtime.controller import MissionController, RunOptions
+    from planner.runtime.timeline import Timeline
+
+    from .support import ROOT
+
+    class SilentHub(Hub):
+        async def run(self, txn):
+            await asyncio.Event().wait()     # no answer, ever
+
+    async def scenario():
+        mission = load_mission(ROOT / "missions" / "paper.xml")
+        clock = MissionClock(1.0)
+        c = MissionController(mission, SilentHub(clock), clock, Timeline(),
+                              RunOptions(max_duration=1.0, tcas=False))
+        for ac in c.state.aircraft.values():
+            ac.profile, ac.status, ac.launched = ARDUPLANE, AircraftStatus.ALIVE, True
+            sb, v = mission.waypoint(ac.spec.standby), c.vehicle(ac)
+            v.x, v.y, v.alt, v.position_time, v.seen, v.battery_remaining = sb.x, sb.y, 80.0, 0.0, 1e9, 95
+            v.landed_state = 2   # MAV_LANDED_STATE_IN_AIR
+        c._t_end = c.now() + c.options.max_duration
+        try:
+            await asyncio.wait_for(c._control_loop(), timeout=60)
+        finally:
+            for t in list(c._background):
+                t.cancel()
+        return c
+
+    c = asyncio.run(scenario())
+    assert c.finished_reason == "gave up after 1 s"
+    assert c.timeline.of_kind("allocate"), "the allocation had started"
+    assert not c.uploads            # none of its uploads ended

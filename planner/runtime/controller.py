@@ -332,17 +332,34 @@ class MissionController:
             self._watch_endurance(now)
             self._watch_standby(now)
             if self._death_pending:
-                await self._replan(now)
+                await self._until(self._replan(now), t_end)
             elif self._ready_to_allocate():
-                await self._allocate(now, "starting" if not self._started else "updating")
+                await self._until(self._allocate(now, "starting" if not self._started else "updating"), t_end)
                 self._started = True
             if self._finished():
                 return
+            now = self.now()
             if now > t_end:
                 self.finished_reason = f"gave up after {self.options.max_duration:.0f} s"
                 self.timeline.add(now, "end", "planner", self.finished_reason)
                 return
             await self.clock.sleep(CONTROL_PERIOD)
+
+    async def _until(self, coro, t_end: float) -> None:
+        """Run an allocation or a replan, its uploads included, but return
+        by the run's deadline (100 aircraft's uploads on a loaded machine
+        took minutes): past it the loop gives up and run() cancels what is
+        left in flight; a vehicle whose upload is cut off keeps its previous
+        mission, as the mission protocol has it. Its errors are the loop's."""
+        task = asyncio.get_running_loop().create_task(coro)
+        left = t_end - self.now()
+        timeout = self.clock.to_wall(max(0.0, left)) + 0.01 if math.isfinite(left) else None
+        done, _ = await asyncio.wait({task}, timeout=timeout)
+        if task in done:
+            task.result()
+        else:
+            self._background.add(task)     # cancelled by run() as the loop ends
+            task.add_done_callback(self._background.discard)
 
     async def _settle(self) -> None:
         """Quit cleanly: let uploads in flight finish (they end in success or
@@ -647,6 +664,10 @@ class MissionController:
     async def _decide(self, now: float, sample: PhaseSample) -> list[tuple[Aircraft, Task, str]]:
         """Algorithm 1: each unallocated task to the idle aircraft of least cost."""
         idle = [a for a in self.state.aircraft.values() if a.idle]
+        if not idle:
+            # nobody to start (a death while the backup is still on its way
+            # to standby): the search would get no aircraft at all
+            return []
         open_tasks = [t for t in self.state.tasks.values()
                       if t.status is TaskStatus.UNALLOCATED and (not t.lanes or t.next_lane < len(t.lanes))]
         candidates = [Candidate(a.name, (self.vehicle(a).x, self.vehicle(a).y), a.spec.cruise_speed,
