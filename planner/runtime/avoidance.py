@@ -255,6 +255,13 @@ class Avoidance:
             v = self.telemetry.get(sysid)
             if sysid in fleet and now - v.position_time <= TRAFFIC_MAX_AGE:
                 fresh[sysid] = (v, self._adsb(sysid, msg, now - v.position_time))
+        # Each report is packed once and the same frame goes to every aircraft
+        # it is relayed to (it has no target): N packs a round, not N x 25.
+        # Not when signing: each frame's timestamp must be newer than every
+        # frame sent before it on the link (vehicles behind one radio hear
+        # them all), so each is packed as it goes out.
+        frames = {} if self.hub.signing is not None else {
+            sid: self.hub.pack(fresh[sid][1]) for sid in fresh}
         for me in fleet:
             mine = self.telemetry.get(me)
             if me not in fresh or me not in self.hub.routes:
@@ -262,7 +269,7 @@ class Avoidance:
             others = sorted((r, sid) for sid, (v, _) in fresh.items()
                             if sid != me and (r := math.hypot(v.x - mine.x, v.y - mine.y)) <= RELAY_RANGE)
             for _, sid in others[:MAX_TRAFFIC]:
-                if self.hub.send(me, fresh[sid][1]):
+                if self.hub.send_raw(me, frames[sid]) if frames else self.hub.send(me, fresh[sid][1]):
                     self.stats.adsb_sent += 1
 
     @staticmethod
