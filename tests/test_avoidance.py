@@ -38,3 +38,101 @@ def test_closest_approach_of_two_tracks():
     assert math.isclose(t, 10.0) and math.isclose(horiz, 6.0) and math.isclose(vert, 0.0, abs_tol=1e-9)
     t, horiz, vert = closest_approach(b, Track(3, (400.0, 0.0, 80.0), (15.0, 0.0, 0.0), 0.1, 80.0))
     assert t == 0.0 and math.isclose(horiz, math.hypot(100, 6))   # opening: now is the closest
+
+
+class _AcceptingHub:
+    """Stands in for the link in this unit test of the decision logic: every
+    command is ACCEPTED at once and recorded."""
+
+    def __init__(self) -> None:
+        self.commands: list[tuple[int, int, tuple]] = []
+        self.routes: dict[int, object] = {}
+
+    async def run(self, txn):
+        from planner.link.command_client import CommandOutcome, CommandResult
+        self.commands.append((txn.target_system, txn.command, txn.params))
+        return CommandOutcome(txn.command, CommandResult.ACCEPTED, 1)
+
+    def send(self, sysid, msg) -> bool:
+        return False
+
+
+def test_dead_aircraft_still_in_the_air_are_steered_apart_unless_out_of_reach():
+    """The soak once counted two DEAD aircraft 9 m apart at the same height,
+    both airborne: a battery-killed plane on its forced landing and a copter
+    the operator had landed. DEAD means out of the task allocation, not out of
+    the sky: a landing aircraft (and a revived one flying back to standby) is
+    still told to climb or descend, and once clear the landing is ordered
+    again; one whose link is lost gets nothing."""
+    import asyncio
+
+    from planner.clock import MissionClock
+    from planner.geo import GeoOrigin
+    from planner.link.telemetry import FleetTelemetry
+    from planner.mission.model import AircraftSpec, AircraftStatus, AircraftType, TcasSettings
+    from planner.profiles import ARDUCOPTER, ARDUPLANE, Here
+    from planner.runtime.state import Aircraft
+    from planner.runtime.timeline import Timeline
+
+    def aircraft(sysid, kind, profile, **state) -> Aircraft:
+        spec = AircraftSpec(f"ac{sysid}", sysid, kind, "SB", 10.0, "red")
+        return Aircraft(spec, profile=profile, launched=True, planned_altitude=60.0, **state)
+
+    copter = aircraft(1, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, landing=True)
+    plane = aircraft(2, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.DEAD, landing=True)
+    lost = aircraft(3, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.DEAD)   # link lost, RTL
+    back = aircraft(4, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, standby_pending=True)
+    fleet = [copter, plane, lost, back]
+    assert [Avoidance.steerable(a) for a in fleet] == [True, True, False, True]
+
+    async def scenario():
+        hub = _AcceptingHub()
+        clock = MissionClock(1.0)
+        telemetry = FleetTelemetry(GeoOrigin(43.46, 1.27, 185.0), lambda: 0.0)
+        timeline = Timeline()
+        avoid = Avoidance(TcasSettings(), hub, clock, timeline, telemetry, lambda: fleet,
+                          lambda v: Here(0, 0, 185.0))
+
+        def place(now, sysid, x, y, alt, vx, vy):
+            v = telemetry.get(sysid)
+            v.x, v.y, v.alt, v.vx, v.vy, v.vz = x, y, alt, vx, vy, 0.0
+            v.position_time = v.seen = now
+            v.base_mode, v.landed_state = mav.MAV_MODE_FLAG_SAFETY_ARMED, mav.MAV_LANDED_STATE_IN_AIR
+
+        now = 0.0
+        # copter and plane converge head-on at 40 m, as in the soak; so do the
+        # link-lost plane and the revived copter, 1 km away
+        for _ in range(4):
+            gap = 60.0 - 20.0 * now
+            place(now, 1, -gap / 2, 0.0, 40.0, 10.0, 0.0)
+            place(now, 2, gap / 2, 0.0, 40.3, -10.0, 0.0)
+            place(now, 3, 1000.0 - gap / 2, 0.0, 40.0, 10.0, 0.0)
+            place(now, 4, 1000.0 + gap / 2, 0.0, 40.3, -10.0, 0.0)
+            avoid.cycle(now)
+            await asyncio.sleep(0)
+            now += 0.5
+        told = {sysid for sysid, _, _ in hub.commands}
+        assert {1, 2} <= told, timeline.events
+        assert 4 in told and 3 not in told
+        # they part: far apart and opening, until the advisories end
+        hub.commands.clear()
+        for k in range(40):
+            place(now, 1, -500.0 - 10 * k, 0.0, 40.0, -10.0, 0.0)
+            place(now, 2, 500.0 + 10 * k, 0.0, 40.0, 10.0, 0.0)
+            place(now, 3, 300.0 - 10 * k, 0.0, 40.0, -10.0, 0.0)
+            place(now, 4, 1700.0 + 10 * k, 0.0, 40.0, 10.0, 0.0)
+            avoid.cycle(now)
+            await asyncio.sleep(0)
+            now += 0.5
+        await asyncio.sleep(0)
+        return hub, timeline
+
+    hub, timeline = asyncio.run(scenario())
+    cleared = {e.subject: e.text for e in timeline.events if e.text.startswith("clear of conflict")}
+    assert cleared["ac1"] == cleared["ac2"] == "clear of conflict: landing again"
+    assert cleared["ac4"].startswith("clear of conflict: back to 60 m")
+    # the landings ordered again: ArduCopter's LAND mode, ArduPlane's DO_LAND_START
+    assert (1, mav.MAV_CMD_DO_SET_MODE) in {(s, c) for s, c, _ in hub.commands}
+    assert any(s == 1 and c == mav.MAV_CMD_DO_SET_MODE and p[1] == 9 for s, c, p in hub.commands)
+    assert (2, mav.MAV_CMD_DO_LAND_START) in {(s, c) for s, c, _ in hub.commands}
+    assert all(s != 3 for s, _, _ in hub.commands)

@@ -172,7 +172,7 @@ class Avoidance:
     def _command(self, now: float, d: TcasDecision, fleet: dict[int, Aircraft]) -> None:
         for sysid, ra in d.advisories.items():
             ac = fleet[sysid]
-            if ac.status is AircraftStatus.DEAD or ac.profile is None:
+            if not self.steerable(ac):
                 continue
             v = self.telemetry.get(sysid)
             order = self._orders.get(sysid)
@@ -192,11 +192,28 @@ class Avoidance:
         for sysid in d.returning:
             ac = fleet[sysid]
             self._orders.pop(sysid, None)
-            if ac.status is AircraftStatus.DEAD or ac.profile is None:
+            if not self.steerable(ac):
                 continue
-            self.timeline.add(now, "tcas", ac.name, f"clear of conflict: back to {ac.planned_altitude:.0f} m")
-            txns = ac.profile.resume_altitude(sysid, ac.planned_altitude, self.here(self.telemetry.get(sysid)))
+            if ac.status is AircraftStatus.DEAD and ac.landing:
+                self.timeline.add(now, "tcas", ac.name, "clear of conflict: landing again")
+                txns = ac.profile.land(sysid)
+            else:
+                self.timeline.add(now, "tcas", ac.name, f"clear of conflict: back to {ac.planned_altitude:.0f} m")
+                txns = ac.profile.resume_altitude(sysid, ac.planned_altitude,
+                                                  self.here(self.telemetry.get(sysid)))
             self._spawn(self._send(ac, txns, None))
+
+    @staticmethod
+    def steerable(ac: Aircraft) -> bool:
+        """Whether TCAS commands it. A DEAD aircraft still in the air is
+        traffic all the same: one coming down on a landing, or a revived one
+        flying the planner's mission back to standby, is steered like a live
+        one (two of them once met 9 m apart, neither told to move). One whose
+        link is lost, or that a pilot, another GCS or its own failsafe has
+        taken, is left to them."""
+        if ac.profile is None:
+            return False
+        return ac.status is not AircraftStatus.DEAD or ac.landing or ac.standby_pending
 
     async def _send(self, ac: Aircraft, txns: list[CommandTransaction], order: _Order | None) -> None:
         """Run the commands in order, each resent every period until its

@@ -354,7 +354,7 @@ class MissionController:
             if ac.status is AircraftStatus.DEAD:
                 return f"{name} is DEAD already"
             self.timeline.add(now, "operator", name, "land: landing sequence commanded")
-            self._declare_dead(now, ac, "landed by the operator")
+            self._declare_dead(now, ac, "landed by the operator", landing=True)
             self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
             return f"land sent to {name}"
         return f"unknown action {action!r} (kill, revive, land)"
@@ -405,7 +405,7 @@ class MissionController:
             if reason:
                 if v.alert and now - v.alert_time < 10.0:
                     reason += f" ({v.alert})"
-                self._declare_dead(now, ac, reason)
+                self._declare_dead(now, ac, reason, landing=v.battery_failing)
 
     def _sickness(self, now: float, ac: Aircraft, v: VehicleState) -> str:
         """Why the aircraft cannot fly a task now, or "" when it can."""
@@ -434,6 +434,7 @@ class MissionController:
             if await self._launch(ac):
                 ac.revive_requested = False
                 ac.standby_pending = True
+                ac.landing = False       # its standby mission replaced the landing
         finally:
             ac.reviving = False
 
@@ -462,13 +463,14 @@ class MissionController:
                               f"battery {self.vehicle(ac).battery_remaining} % leaves "
                               f"{self._usable_time(ac):.0f} s above the reserve; {task.name} needs "
                               f"{need + back:.0f} s with the way back: relieved, landing")
-            self._declare_dead(now, ac, "relieved: its battery would not last the task")
+            self._declare_dead(now, ac, "relieved: its battery would not last the task", landing=True)
             self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
 
-    def _declare_dead(self, now: float, ac: Aircraft, reason: str) -> None:
+    def _declare_dead(self, now: float, ac: Aircraft, reason: str, landing: bool = False) -> None:
         v = self.vehicle(ac)
         ac.death = (v.x, v.y, v.alt)
         ac.death_reason = reason
+        ac.landing = landing
         self.state.set_aircraft(now, ac, AircraftStatus.DEAD, reason)
         if ac.task is not None:
             task = self.state.tasks[ac.task]

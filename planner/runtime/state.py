@@ -25,6 +25,9 @@ class Aircraft:
     revive_requested: bool = False   # the operator cleared its failure
     reviving: bool = False           # its standby mission is being sent
     standby_pending: bool = False    # revived, on its way back to standby
+    # DEAD and coming down on a landing (the operator's, a relief's, or its
+    # own battery failsafe's): still traffic, and still steerable by TCAS
+    landing: bool = False
 
     @property
     def name(self) -> str:
