@@ -154,7 +154,13 @@ class Tcas:
         hmd_ok = miss2 < s.hmd ** 2 if s.hmd > 0 else True
         ra = (((tau < s.tau_ra) & hmd_ok) | near_h) & (level | (t_coalt < s.tau_ra))
         ta = ((tau < s.tau_ta) | near_h) & (level | (t_coalt < s.tau_ta))
-        clear = (closing <= 0) & ~near_h      # apart and opening: no return into conflict
+        # Apart and opening: no return into conflict. "Apart" is Paparazzi's
+        # not inside (within DMOD and 2 x ALIM vertically): two multirotors
+        # holding position one above the other, ALIM apart after their
+        # advisories, would otherwise never end them (the soak saw one hover
+        # 800 s over an idle one until its battery ran low).
+        inside = near_h & (np.abs(dz) < 2.0 * s.alim)
+        clear = (closing <= 0) & ~inside
         return _PairMetrics(i, j, tau, ra, ta, clear)
 
     # -- one cycle ---------------------------------------------------------------------
