@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
 import os
 import random
 import select
@@ -34,11 +35,11 @@ import socket
 import subprocess
 import sys
 import tempfile
-import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
@@ -60,6 +61,7 @@ MEMORY_GROWTH_KB = 40_000
 OVERLOADED = 0.8         # SITL sim time / planner time below this: the machine did not keep up
 OVERLOAD_RTT = 3.0       # mission s: a vehicle (or the proxy) this late to answer was starved of CPU
 CHECK_SYSID = 254        # the read-back GCS (the planner is 255)
+SITL_HEAD_START = 40.0   # sim s the vehicles run before the planner's clock starts (about 1.6 s wall at 25x)
 
 
 # ------------------------------------------------------------ scenario
@@ -108,7 +110,7 @@ def generate(seed: int, quick: bool = False) -> Scenario:
     planes = [i for i, k in enumerate(kinds) if k == "fixedwing"]
     copters = [i for i, k in enumerate(kinds) if k == "multirotor"]
     turn = rng.uniform(0, 2 * math.pi)
-    for group, radius, alt0, step in ((planes, 300.0, 80, 15), (copters, 150.0, 30, 8)):
+    for group, radius, alt0, step in ((planes, 250.0, 80, 15), (copters, 130.0, 30, 8)):
         for j, i in enumerate(group):
             a = turn + 2 * math.pi * j / max(len(group), 1)
             wps.append(f'<waypoint name="SB{i + 1}" x="{radius * math.cos(a):.0f}" '
@@ -122,20 +124,20 @@ def generate(seed: int, quick: bool = False) -> Scenario:
         kind = kinds[rng.randrange(n)]
         name = f"t{t + 1}"
         if kind == "fixedwing":
-            cx, cy = _polar(rng, 380, 600)
-            w, h = rng.uniform(150, 250), rng.uniform(150, 250)
+            cx, cy = _polar(rng, 300, 450)
+            w, h = rng.uniform(120, 200), rng.uniform(120, 200)
             wps += [f'<waypoint name="{name}a" x="{cx - w / 2:.0f}" y="{cy - h / 2:.0f}" alt="80"/>',
                     f'<waypoint name="{name}b" x="{cx + w / 2:.0f}" y="{cy + h / 2:.0f}" alt="80"/>']
             tasks.append(f'<survey name="{name}" corner1="{name}a" corner2="{name}b" spacing="80" '
                          f'priority="{rng.randint(1, 3)}" aircraft_type="fixedwing"/>')
         elif rng.random() < 0.5:
-            px, py = _polar(rng, 100, 300)
+            px, py = _polar(rng, 80, 220)
             wps.append(f'<waypoint name="{name}p" x="{px:.0f}" y="{py:.0f}" alt="25"/>')
-            tasks.append(f'<inspect name="{name}" point="{name}p" duration="{rng.randint(15, 40)}" '
+            tasks.append(f'<inspect name="{name}" point="{name}p" duration="{rng.randint(10, 25)}" '
                          f'priority="{rng.randint(1, 3)}" aircraft_type="multirotor"/>')
         else:
-            cx, cy = _polar(rng, 150, 300)
-            s = rng.uniform(50, 90)
+            cx, cy = _polar(rng, 120, 220)
+            s = rng.uniform(40, 70)
             wps += [f'<waypoint name="{name}a" x="{cx - s / 2:.0f}" y="{cy - s / 2:.0f}" alt="40"/>',
                     f'<waypoint name="{name}b" x="{cx + s / 2:.0f}" y="{cy + s / 2:.0f}" alt="40"/>']
             tasks.append(f'<survey name="{name}" corner1="{name}a" corner2="{name}b" spacing="25" '
@@ -143,23 +145,28 @@ def generate(seed: int, quick: bool = False) -> Scenario:
     xml = "\n".join([
         '<?xml version="1.0" encoding="UTF-8"?>', f'<mission name="soak{seed}">',
         f'  <home lat="{HOME[0]}" lon="{HOME[1]}" alt="{HOME[2]}"/>',
-        '  <settings cruise_altitude="80" loiter_radius="60" launch_interval="8" heartbeat_timeout="5"/>',
+        '  <settings cruise_altitude="80" loiter_radius="60" launch_interval="5" heartbeat_timeout="5"/>',
         "  <waypoints>", *("    " + w for w in wps), "  </waypoints>",
         "  <fleet>", *("    " + f for f in fleet), "  </fleet>",
         '  <landing approach="AF" touchdown="TD"/>',
         "  <tasks>", *("    " + t for t in tasks), "  </tasks>", "</mission>", ""])
     sc = Scenario(seed, xml, [f"{k}:px4" if f == "px4" else k for k, f in zip(kinds, families)], families)
     names = [f"ac{i + 1}" for i in range(n)]
+    # Faults land while tasks are flown: the launch takes about launch_interval
+    # per aircraft plus the climb to standby; SITL times (--fault) also count
+    # the planner's start-up, which the vehicles' clock runs through.
+    busy = 5.0 * n + 30.0
     if rng.random() < 0.5:
         victim = rng.choice(names)
-        t_kill = rng.uniform(80, 250)
+        t_kill = rng.uniform(busy, busy + 60)
         sc.events.append(f"{t_kill:.0f}:kill:{victim}")
         if rng.random() < 0.5:
-            sc.events.append(f"{t_kill + rng.uniform(60, 150):.0f}:revive:{victim}")
+            sc.events.append(f"{t_kill + rng.uniform(20, 60):.0f}:revive:{victim}")
     if rng.random() < 0.15:
-        sc.events.append(f"{rng.uniform(100, 300):.0f}:land:{rng.choice(names)}")
+        sc.events.append(f"{rng.uniform(busy, busy + 80):.0f}:land:{rng.choice(names)}")
     if rng.random() < 0.3:
-        sc.faults.append(f"{rng.uniform(100, 300):.0f}:{rng.randint(1, n)}:link:{rng.uniform(6, 30):.0f}")
+        sc.faults.append(f"{rng.uniform(busy, busy + 80) + SITL_HEAD_START:.0f}:{rng.randint(1, n)}:"
+                         f"link:{rng.uniform(6, 30):.0f}")
     if rng.random() < 0.5:
         sc.loss = round(rng.uniform(0.05, 0.3), 2)
     return sc
@@ -254,6 +261,31 @@ def holder_violations(timeline: list[dict]) -> list[str]:
     return out
 
 
+def status_at(summary: dict, sysid: int, t: float) -> str:
+    """'ac2 DEAD (landed by the operator)': an aircraft's status in the
+    planner at mission time t, from the run's timeline."""
+    name = next((n for n, a in summary["aircraft"].items() if a["sysid"] == sysid), f"sysid {sysid}")
+    status = "UNSTARTED"
+    for e in summary["timeline"]:
+        if e["time"] > t:
+            break
+        if e["kind"] == "status" and e["subject"] == name and " -> " in e["text"]:
+            status = e["text"].split(" -> ", 1)[1].replace(": ", " (", 1) + ")"
+    return f"{name} {status}"
+
+
+def executed_events(timeline: list[dict]) -> dict[str, int]:
+    """The faults a run really went through (a scripted one after the end
+    never happens): kills sent, revivals, landings ordered, link losses."""
+    n = {"kills": 0, "revivals": 0, "landings": 0, "link_losses": 0}
+    for e in timeline:
+        n["kills"] += e["kind"] == "operator" and e["text"].startswith("Kill AC")
+        n["revivals"] += e["kind"] == "revive"
+        n["landings"] += e["kind"] == "operator" and e["text"].startswith("land:")
+        n["link_losses"] += e["kind"] == "status" and "-> DEAD: no heartbeat" in e["text"]
+    return n
+
+
 def unfinished_violations(mission, summary: dict) -> list[str]:
     """A task not DONE although an aircraft able to do it is still alive."""
     out = []
@@ -268,9 +300,13 @@ def unfinished_violations(mission, summary: dict) -> list[str]:
     return out
 
 
-def separation_violations(tracks: dict[int, list[tuple[float, float, float, float]]]) -> list[str]:
+def separation_violations(tracks: dict[int, list[tuple[float, float, float, float]]],
+                          who: Callable[[int, float], str] = lambda sysid, t: f"sysid {sysid}") -> list[str]:
     """tracks: sysid -> [(t, east m, north m, alt m)]; pairs closer than the
-    limits at (nearly) the same time, both above the floor."""
+    limits at (nearly) the same time, both above the floor (so both in the
+    air: an aircraft landed at the field is not traffic, one that is DEAD to
+    the planner but still flying is). `who(sysid, t)` names an aircraft and
+    what it was doing then, for the report."""
     import numpy as np
     out = []
     ids = sorted(tracks)
@@ -289,7 +325,8 @@ def separation_violations(tracks: dict[int, list[tuple[float, float, float, floa
             bad = near & up & (dh < LOS_HORIZONTAL) & (dv < LOS_VERTICAL)
             if bad.any():
                 k = int(np.argmax(bad))
-                out.append(f"sysids {a}/{b} at t={A[k, 0]:.1f}: {dh[k]:.1f} m apart, {dv[k]:.1f} m vertically")
+                out.append(f"sysids {a}/{b} at t={A[k, 0]:.1f}: {dh[k]:.1f} m apart, {dv[k]:.1f} m vertically "
+                           f"at {A[k, 3]:.0f} m ({who(a, A[k, 0])}; {who(b, A[k, 0])})")
     return out
 
 
@@ -404,6 +441,13 @@ def _stop(p: subprocess.Popen) -> None:
 
 
 def run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
+    started = time.monotonic()
+    result = _run_scenario(sc, speedup, workdir)
+    result["wall_s"] = round(time.monotonic() - started, 1)
+    return result
+
+
+def _run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
     from planner.geo import GeoOrigin
     workdir.mkdir(parents=True, exist_ok=True)
     mission_file = workdir / f"soak{sc.seed}.xml"
@@ -491,6 +535,7 @@ def run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
         return result
     summary = json.loads(summary_file.read_text())
     result["finished"] = summary["finished"]
+    result["events"] = executed_events(summary["timeline"])
     if summary["finished"].startswith("gave up"):
         violations.append(f"stuck: {summary['finished']}")
     if planner is None or planner.returncode not in (0, 1):
@@ -503,7 +548,9 @@ def run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
     ratio = 1.0
     if tlog.exists():
         tracks, clocks = tlog_tracks(tlog, origin)
-        violations += separation_violations(tracks)
+        unix0 = summary.get("unix_start", 0.0)
+        mission_time = {s: [(t - unix0, *rest) for t, *rest in pts] for s, pts in tracks.items()}
+        violations += separation_violations(mission_time, lambda sysid, t: status_at(summary, sysid, t))
         ratio = clock_ratio(clocks)
     result["clock_ratio"] = round(ratio, 3)
     rtts = sorted(rb_rtts) or [0.0]
@@ -563,8 +610,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/soak", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenarios", type=int, default=200)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--jobs", type=int, default=1, help="scenarios run at once (distinct ports)")
-    ap.add_argument("--speedup", type=float, default=10.0,
+    ap.add_argument("--jobs", type=int, default=2, help="scenarios run at once (distinct ports)")
+    ap.add_argument("--speedup", type=float, default=25.0,
                     help="as high as the machine holds: runs whose SITL fell below "
                          f"{OVERLOADED:.0%} of it are reported as overloaded")
     ap.add_argument("--quick", action="store_true", help="short scenarios (the test suite's)")
@@ -579,28 +626,29 @@ def main(argv: list[str] | None = None) -> int:
     scenarios = [generate(ns.seed * 100_000 + i, ns.quick) for i in range(ns.scenarios)]
     tmp = tempfile.TemporaryDirectory(prefix="soak-") if ns.keep is None else None
     base = Path(tmp.name) if tmp is not None else ns.keep
-    lock = threading.Lock()
     results = []
 
-    def one(sc: Scenario) -> dict:
-        r = run_scenario(sc, ns.speedup, base / f"s{sc.seed}")
-        with lock:
-            results.append(r)
-            own_rss.append(rss_kb(os.getpid()))
-            status = "ok" if not r["violations"] and not r["uploads"]["wrong"] else "VIOLATION"
-            print(f"[{len(results)}/{len(scenarios)}] {status} {r['scenario']}: "
-                  f"{r.get('finished', '?')}; uploads {r['uploads']['succeeded']}/"
-                  f"{r['uploads']['attempted']}", flush=True)
-            for v in r["violations"] + r["uploads"]["why_wrong"]:
-                print(f"    {v}", flush=True)
-            for v in r.get("not_judged", []):
-                print(f"    (overloaded: clock {r['clock_ratio']:.2f}, answers up to "
-                      f"{r['rtt_mission_s']['max']:.1f} s late; not judged) {v}", flush=True)
-        return r
+    def report(r: dict) -> None:
+        results.append(r)
+        own_rss.append(rss_kb(os.getpid()))
+        status = "ok" if not r["violations"] and not r["uploads"]["wrong"] else "VIOLATION"
+        print(f"[{len(results)}/{len(scenarios)}] {status} {r['scenario']}: "
+              f"{r.get('finished', '?')}; uploads {r['uploads']['succeeded']}/"
+              f"{r['uploads']['attempted']}; {r['wall_s']:.0f} s", flush=True)
+        for v in r["violations"] + r["uploads"]["why_wrong"]:
+            print(f"    {v}", flush=True)
+        for v in r.get("not_judged", []):
+            print(f"    (overloaded: clock {r['clock_ratio']:.2f}, answers up to "
+                  f"{r['rtt_mission_s']['max']:.1f} s late; not judged) {v}", flush=True)
 
+    # One process per job, not threads: a scenario's read-back link times the
+    # vehicles' answers, and another scenario's tlog parse holding the GIL
+    # would pass for a slow vehicle.
     try:
-        with ThreadPoolExecutor(max_workers=ns.jobs) as pool:
-            list(pool.map(one, scenarios))
+        with ProcessPoolExecutor(max_workers=ns.jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+            futures = [pool.submit(run_scenario, sc, ns.speedup, base / f"s{sc.seed}") for sc in scenarios]
+            for fut in as_completed(futures):
+                report(fut.result())
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -612,11 +660,11 @@ def main(argv: list[str] | None = None) -> int:
     growth = (own_rss[-1] - own_rss[0]) / 1024
     lines = [
         f"scenarios run: {len(results)} (seed {ns.seed}, speedup {ns.speedup:g}, "
-        f"{time.monotonic() - t0:.0f} s wall, {ns.jobs} at once)",
-        f"lossy links: {sum(s.loss > 0 for s in scenarios)}, kills: "
-        f"{sum(any(':kill:' in e for e in s.events) for s in scenarios)}, revivals: "
-        f"{sum(any(':revive:' in e for e in s.events) for s in scenarios)}, link outages: "
-        f"{sum(bool(s.faults) for s in scenarios)}",
+        f"{time.monotonic() - t0:.0f} s wall, {ns.jobs} at once; a scenario median "
+        f"{_median([r['wall_s'] for r in results]):.0f} s, longest {max(r['wall_s'] for r in results):.0f} s)",
+        f"lossy links: {sum(s.loss > 0 for s in scenarios)}; in the runs (not just scripted): "
+        + ", ".join(f"{k.replace('_', ' ')} {sum(r.get('events', {}).get(k, 0) for r in results)}"
+                    for k in ("kills", "revivals", "landings", "link_losses")),
         f"uploads attempted: {up['attempted']}, succeeded: {up['succeeded']}, "
         f"failed cleanly: {up['failed_cleanly']}, wrong: {up['wrong']} (must be 0), "
         f"not read back: {up['unverified']}",

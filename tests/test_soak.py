@@ -48,9 +48,26 @@ def test_loss_of_separation_is_caught_only_when_both_are_close_and_up():
     assert v.startswith("sysids 1/2")
     high = [(ti, x, y, 80.0) for ti, x, y, _ in b]               # 20 m above: separated
     assert soak.separation_violations({1: a, 2: high}) == []
+    summary = {"aircraft": {"red": {"sysid": 1}, "blue": {"sysid": 2}},
+               "timeline": [_ev(5, "status", "red", "UNSTARTED -> ALIVE: circling SB1"),
+                            _ev(8, "status", "blue", "UNSTARTED -> ALIVE: circling SB2"),
+                            _ev(12, "status", "blue", "ALIVE -> DEAD: landed by the operator")]}
+    (v,) = soak.separation_violations({1: a, 2: b}, lambda s, t: soak.status_at(summary, s, t))
+    assert "red ALIVE (circling SB1); blue DEAD (landed by the operator)" in v   # DEAD but flying: traffic
+    assert soak.status_at(summary, 2, 6) == "blue UNSTARTED"
     low = [(ti, x, y, 3.0) for ti, x, y, _ in a]                 # both near the ground
     low_b = [(ti, x, y, 4.0) for ti, x, y, _ in b]
     assert soak.separation_violations({1: low, 2: low_b}) == []
+
+
+def test_only_the_faults_a_run_went_through_are_counted():
+    timeline = [_ev(90, "operator", "red", "Kill AC: MAV_CMD_INJECT_FAILURE (battery off) sent"),
+                _ev(95, "revive", "red", "healthy again: back to SB1"),
+                _ev(99, "status", "blue", "WORKING -> DEAD: no heartbeat (nor any message) for 5.2 s"),
+                _ev(120, "operator", "blue", "land: landing sequence commanded"),
+                _ev(120, "status", "blue", "ALIVE -> DEAD: landed by the operator")]
+    assert soak.executed_events(timeline) == {"kills": 1, "revivals": 1, "landings": 1, "link_losses": 1}
+    assert soak.executed_events([]) == {"kills": 0, "revivals": 0, "landings": 0, "link_losses": 0}
 
 
 def test_upload_verdicts_count_mixed_and_wrong_missions():
