@@ -215,6 +215,10 @@ def plan_fleet(
     not a clock: the same input gives the same plan.
     """
     _validate(vehicles, works, priority_weight, urgency)
+    if not vehicles:
+        # every aircraft DEAD or out of reach while tasks remain (the soak: one
+        # killed, the other landed by the operator): nobody, nothing planned
+        return evaluate(vehicles, works, {}, objective, priority_weight, urgency)
     if len(works) <= len(vehicles):
         if one_per_vehicle == "optimal":
             from planner.baselines import optimal_assignment

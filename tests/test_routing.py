@@ -201,3 +201,12 @@ def test_deterministic_and_bad_inputs():
         plan_fleet([Vehicle("stuck", (0.0, 0.0), 0.0, FW)], ws)
     with pytest.raises(ValueError):
         plan_fleet(vs, ws, urgency=-1.0)
+
+
+def test_no_aircraft_left_plans_nothing_and_leaves_every_task_unassigned():
+    """The soak: one aircraft killed and the other landed by the operator
+    while two tasks were open made the planner crash in the route search."""
+    ws = [pt("a", 100.0, 0.0), pt("b", 0.0, 200.0)]
+    for objective in Objective:
+        plan = plan_fleet([], ws, objective)
+        assert plan.routes == {} and plan.unassigned == ("a", "b") and plan.cost == 0.0
