@@ -1,13 +1,22 @@
-"""The wire side of TCAS, its pure parts: ADSB_VEHICLE built from an
-aircraft's own GLOBAL_POSITION_INT, and the closest approach a COLLISION
-report carries."""
+"""The wire side of TCAS: ADSB_VEHICLE built from an aircraft's own
+GLOBAL_POSITION_INT, the closest approach a COLLISION report carries, and
+(over a stand-in link) which aircraft get altitude commands and how an
+advisory's end brings them back."""
 from __future__ import annotations
 
+import asyncio
 import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from planner.clock import MissionClock
+from planner.geo import GeoOrigin
+from planner.link.telemetry import FleetTelemetry
+from planner.mission.model import AircraftSpec, AircraftStatus, AircraftType, TcasSettings
+from planner.profiles import ARDUCOPTER, ARDUPLANE, Here
 from planner.runtime.avoidance import ADSB_FLAGS, ICAO_BASE, Avoidance
+from planner.runtime.state import Aircraft
+from planner.runtime.timeline import Timeline
 from planner.tcas import Track, closest_approach
 
 
@@ -41,20 +50,63 @@ def test_closest_approach_of_two_tracks():
 
 
 class _AcceptingHub:
-    """Stands in for the link in this unit test of the decision logic: every
-    command is ACCEPTED at once and recorded."""
+    """Stands in for the link in these unit tests of the decision logic:
+    every command is recorded and ACCEPTED at once, but for those in
+    `unanswered`, whose ACKs are lost: they stay pending until ended."""
 
-    def __init__(self) -> None:
+    def __init__(self, unanswered: frozenset[int] = frozenset()) -> None:
         self.commands: list[tuple[int, int, tuple]] = []
         self.routes: dict[int, object] = {}
+        self.unanswered = unanswered
+        self.pending: list = []
 
     async def run(self, txn):
         from planner.link.command_client import CommandOutcome, CommandResult
         self.commands.append((txn.target_system, txn.command, txn.params))
+        if txn.command in self.unanswered:
+            self.pending.append(txn)
+            while not txn.done:
+                await asyncio.sleep(0)
+            return txn.outcome
         return CommandOutcome(txn.command, CommandResult.ACCEPTED, 1)
 
     def send(self, sysid, msg) -> bool:
         return False
+
+
+def _aircraft(sysid, kind, profile, **state) -> Aircraft:
+    spec = AircraftSpec(f"ac{sysid}", sysid, kind, "SB", 10.0, "red")
+    return Aircraft(spec, profile=profile, launched=True, planned_altitude=60.0, **state)
+
+
+class _Rig:
+    """An Avoidance over a fleet whose telemetry the test writes."""
+
+    def __init__(self, fleet: list[Aircraft], hub: _AcceptingHub) -> None:
+        self.telemetry = FleetTelemetry(GeoOrigin(43.46, 1.27, 185.0), lambda: 0.0)
+        self.timeline = Timeline()
+        self.avoid = Avoidance(TcasSettings(), hub, MissionClock(1.0), self.timeline, self.telemetry,
+                               lambda: fleet, lambda v: Here(0, 0, 185.0))
+        self.auto = {a.spec.sysid: a.profile.auto_mode for a in fleet}
+
+    def place(self, now, sysid, x, alt, vx, mode=None):
+        """A report from the vehicle: in its AUTO mode unless `mode` says."""
+        v = self.telemetry.get(sysid)
+        v.x, v.y, v.alt, v.vx, v.vy, v.vz = x, 0.0, alt, vx, 0.0, 0.0
+        v.position_time = v.seen = v.heard = now
+        v.base_mode, v.custom_mode = mav.MAV_MODE_FLAG_SAFETY_ARMED, self.auto[sysid] if mode is None else mode
+        v.landed_state = mav.MAV_LANDED_STATE_IN_AIR
+
+    async def fly(self, now: float, cycles: int, positions) -> float:
+        """`positions(k)`: [(sysid, x, alt, vx)] at cycle k; one TCAS cycle each 0.5 s."""
+        for k in range(cycles):
+            for p in positions(k):
+                self.place(now, *p)
+            self.avoid.cycle(now)
+            for _ in range(5):
+                await asyncio.sleep(0)
+            now += 0.5
+        return now
 
 
 def test_dead_aircraft_still_in_the_air_are_steered_apart_unless_out_of_reach():
@@ -64,75 +116,68 @@ def test_dead_aircraft_still_in_the_air_are_steered_apart_unless_out_of_reach():
     the sky: a landing aircraft (and a revived one flying back to standby) is
     still told to climb or descend, and once clear the landing is ordered
     again; one whose link is lost gets nothing."""
-    import asyncio
-
-    from planner.clock import MissionClock
-    from planner.geo import GeoOrigin
-    from planner.link.telemetry import FleetTelemetry
-    from planner.mission.model import AircraftSpec, AircraftStatus, AircraftType, TcasSettings
-    from planner.profiles import ARDUCOPTER, ARDUPLANE, Here
-    from planner.runtime.state import Aircraft
-    from planner.runtime.timeline import Timeline
-
-    def aircraft(sysid, kind, profile, **state) -> Aircraft:
-        spec = AircraftSpec(f"ac{sysid}", sysid, kind, "SB", 10.0, "red")
-        return Aircraft(spec, profile=profile, launched=True, planned_altitude=60.0, **state)
-
-    copter = aircraft(1, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, landing=True)
-    plane = aircraft(2, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.DEAD, landing=True)
-    lost = aircraft(3, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.DEAD)   # link lost, RTL
-    back = aircraft(4, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, standby_pending=True)
+    copter = _aircraft(1, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, landing=True)
+    plane = _aircraft(2, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.DEAD, landing=True)
+    lost = _aircraft(3, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.DEAD)   # link lost, RTL
+    back = _aircraft(4, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, standby_pending=True)
     fleet = [copter, plane, lost, back]
     assert [Avoidance.steerable(a) for a in fleet] == [True, True, False, True]
+    hub = _AcceptingHub()
+    rig = _Rig(fleet, hub)
 
     async def scenario():
-        hub = _AcceptingHub()
-        clock = MissionClock(1.0)
-        telemetry = FleetTelemetry(GeoOrigin(43.46, 1.27, 185.0), lambda: 0.0)
-        timeline = Timeline()
-        avoid = Avoidance(TcasSettings(), hub, clock, timeline, telemetry, lambda: fleet,
-                          lambda v: Here(0, 0, 185.0))
-
-        def place(now, sysid, x, y, alt, vx, vy):
-            v = telemetry.get(sysid)
-            v.x, v.y, v.alt, v.vx, v.vy, v.vz = x, y, alt, vx, vy, 0.0
-            v.position_time = v.seen = now
-            v.base_mode, v.landed_state = mav.MAV_MODE_FLAG_SAFETY_ARMED, mav.MAV_LANDED_STATE_IN_AIR
-
-        now = 0.0
         # copter and plane converge head-on at 40 m, as in the soak; so do the
         # link-lost plane and the revived copter, 1 km away
-        for _ in range(4):
-            gap = 60.0 - 20.0 * now
-            place(now, 1, -gap / 2, 0.0, 40.0, 10.0, 0.0)
-            place(now, 2, gap / 2, 0.0, 40.3, -10.0, 0.0)
-            place(now, 3, 1000.0 - gap / 2, 0.0, 40.0, 10.0, 0.0)
-            place(now, 4, 1000.0 + gap / 2, 0.0, 40.3, -10.0, 0.0)
-            avoid.cycle(now)
-            await asyncio.sleep(0)
-            now += 0.5
+        def closing(k):
+            gap = 60.0 - 10.0 * k
+            return [(1, -gap / 2, 40.0, 10.0), (2, gap / 2, 40.3, -10.0),
+                    (3, 1000.0 - gap / 2, 40.0, 10.0), (4, 1000.0 + gap / 2, 40.3, -10.0)]
+        now = await rig.fly(0.0, 4, closing)
         told = {sysid for sysid, _, _ in hub.commands}
-        assert {1, 2} <= told, timeline.events
+        assert {1, 2} <= told, rig.timeline.events
         assert 4 in told and 3 not in told
-        # they part: far apart and opening, until the advisories end
         hub.commands.clear()
-        for k in range(40):
-            place(now, 1, -500.0 - 10 * k, 0.0, 40.0, -10.0, 0.0)
-            place(now, 2, 500.0 + 10 * k, 0.0, 40.0, 10.0, 0.0)
-            place(now, 3, 300.0 - 10 * k, 0.0, 40.0, -10.0, 0.0)
-            place(now, 4, 1700.0 + 10 * k, 0.0, 40.0, 10.0, 0.0)
-            avoid.cycle(now)
-            await asyncio.sleep(0)
-            now += 0.5
-        await asyncio.sleep(0)
-        return hub, timeline
+        # they part: far apart and opening, until the advisories end
+        await rig.fly(now, 40, lambda k: [(1, -500.0 - 10 * k, 40.0, -10.0), (2, 500.0 + 10 * k, 40.0, 10.0),
+                                          (3, 300.0 - 10 * k, 40.0, -10.0), (4, 1700.0 + 10 * k, 40.0, 10.0)])
 
-    hub, timeline = asyncio.run(scenario())
-    cleared = {e.subject: e.text for e in timeline.events if e.text.startswith("clear of conflict")}
+    asyncio.run(scenario())
+    cleared = {e.subject: e.text for e in rig.timeline.events if e.text.startswith("clear of conflict")}
     assert cleared["ac1"] == cleared["ac2"] == "clear of conflict: landing again"
     assert cleared["ac4"].startswith("clear of conflict: back to 60 m")
     # the landings ordered again: ArduCopter's LAND mode, ArduPlane's DO_LAND_START
-    assert (1, mav.MAV_CMD_DO_SET_MODE) in {(s, c) for s, c, _ in hub.commands}
     assert any(s == 1 and c == mav.MAV_CMD_DO_SET_MODE and p[1] == 9 for s, c, p in hub.commands)
     assert (2, mav.MAV_CMD_DO_LAND_START) in {(s, c) for s, c, _ in hub.commands}
     assert all(s != 3 for s, _, _ in hub.commands)
+
+
+def test_an_ended_advisory_stops_its_resends_and_its_aircraft_is_seen_back_in_auto():
+    """Found by the soak on a 25 % lossy link: a copter's DO_REPOSITION (its
+    climb) went unanswered and was still being resent when the advisory
+    ended; a resend reached the vehicle after the SET_MODE AUTO that ended it
+    and left it hovering in GUIDED, holding its task, for the rest of the run.
+    Now the advisory's unanswered commands stop at its end, and an aircraft
+    not seen back in AUTO is sent back again, a few times at most."""
+    copter = _aircraft(1, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.WORKING)
+    plane = _aircraft(2, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.WORKING)
+    hub = _AcceptingHub(unanswered=frozenset({mav.MAV_CMD_DO_REPOSITION}))
+    rig = _Rig([copter, plane], hub)
+    guided = 4
+
+    async def scenario():
+        now = await rig.fly(0.0, 4, lambda k: [(1, -30.0 + 5 * k, 40.0, 10.0), (2, 30.0 - 5 * k, 40.3, -10.0)])
+        (climb,) = hub.pending
+        assert not climb.done                       # its ACK lost: still being resent
+        # apart and opening; the late DO_REPOSITION has put the copter in GUIDED
+        now = await rig.fly(now, 12, lambda k: [(1, -300.0 - 10 * k, 40.0, -10.0, guided),
+                                                (2, 300.0 + 10 * k, 40.0, 10.0)])
+        assert climb.done and climb.outcome.result.name == "CANCELLED"     # no more resends
+        again = [e for e in rig.timeline.events if "back to the mission again" in e.text]
+        assert again and again[0].subject == "ac1" and "GUIDED" in again[0].text
+        # once in AUTO it is left alone
+        resends = sum(1 for s, c, _ in hub.commands if s == 1 and c == mav.MAV_CMD_DO_SET_MODE)
+        await rig.fly(now, 20, lambda k: [(1, -500.0 - 10 * k, 40.0, -10.0), (2, 500.0 + 10 * k, 40.0, 10.0)])
+        assert sum(1 for s, c, _ in hub.commands if s == 1 and c == mav.MAV_CMD_DO_SET_MODE) == resends
+        assert not [e for e in rig.timeline.events if e.kind == "error"]
+
+    asyncio.run(scenario())

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
 from ..clock import MissionClock
-from ..link.command_client import CommandTransaction
+from ..link.command_client import CommandOutcome, CommandResult, CommandTransaction
 from ..link.hub import Hub
 from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import MAV
@@ -62,6 +62,19 @@ class _Order:
     seq: int                 # MISSION_CURRENT when sent
     state: str = "sending"   # sending | accepted | failed
     failures: int = 0
+    txns: list[CommandTransaction] = field(default_factory=list)
+
+
+RESUME_CHECK = 2.0          # mission s after an advisory's end before its aircraft must be back in AUTO
+RESUME_TRIES = 3            # times the way back to the mission is sent
+
+
+@dataclass
+class _Resume:
+    """An aircraft sent back to its mission at the end of an advisory."""
+
+    sent: float
+    tries: int = 1
 
 
 @dataclass
@@ -91,6 +104,7 @@ class Avoidance:
         self.advisories: list[AdvisoryRecord] = []
         self.stats = AvoidanceStats()
         self._orders: dict[int, _Order] = {}
+        self._resumes: dict[int, _Resume] = {}
         self._positions: dict[int, object] = {}            # last GLOBAL_POSITION_INT per sysid
         self._collision_at: dict[tuple[int, int], float] = {}
         self._next_relay = 0.0
@@ -144,6 +158,7 @@ class Avoidance:
         decision = self.tcas.step(now, list(tracks.values()))
         self._log(now, decision, fleet)
         self._command(now, decision, fleet)
+        self._check_resumed(now, fleet)
         self._report_conflicts(now, decision, tracks)
         if now >= self._next_relay:
             self._next_relay = now + RELAY_PERIOD
@@ -186,12 +201,14 @@ class Avoidance:
             elif order.state == "sending" or (order.state == "accepted" and order.seq == v.mission_seq):
                 continue
             failures = order.failures if order is not None and not changed else 0
-            self._orders[sysid] = _Order(ra.target_altitude, v.mission_seq, failures=failures)
+            self._supersede(order)
+            self._resumes.pop(sysid, None)
             txns = ac.profile.change_altitude(sysid, ra.target_altitude, self.here(v))
+            self._orders[sysid] = _Order(ra.target_altitude, v.mission_seq, failures=failures, txns=txns)
             self._spawn(self._send(ac, txns, self._orders[sysid]))
         for sysid in d.returning:
             ac = fleet[sysid]
-            self._orders.pop(sysid, None)
+            self._supersede(self._orders.pop(sysid, None))
             if not self.steerable(ac):
                 continue
             if ac.status is AircraftStatus.DEAD and ac.landing:
@@ -201,7 +218,42 @@ class Avoidance:
                 self.timeline.add(now, "tcas", ac.name, f"clear of conflict: back to {ac.planned_altitude:.0f} m")
                 txns = ac.profile.resume_altitude(sysid, ac.planned_altitude,
                                                   self.here(self.telemetry.get(sysid)))
+                self._resumes[sysid] = _Resume(now)
             self._spawn(self._send(ac, txns, None))
+
+    @staticmethod
+    def _supersede(order: _Order | None) -> None:
+        """Stop resending an order's commands that have not been answered:
+        a resend arriving after the way back to the mission would undo it
+        (the soak saw a copter's DO_REPOSITION, resent on a lossy link after
+        its advisory had ended, leave it hovering in GUIDED for good)."""
+        for txn in order.txns if order is not None else ():
+            if not txn.done:
+                txn.outcome = CommandOutcome(txn.command, CommandResult.CANCELLED, txn.attempts)
+
+    def _check_resumed(self, now: float, fleet: dict[int, Aircraft]) -> None:
+        """An aircraft sent back to its mission must be seen in its AUTO mode
+        soon after: a late or reordered advisory command can still land
+        after the way back. If not, the way back is sent again."""
+        for sysid, r in list(self._resumes.items()):
+            ac = fleet.get(sysid)
+            if ac is None or not self.steerable(ac) or ac.status is AircraftStatus.DEAD and ac.landing:
+                del self._resumes[sysid]
+                continue
+            v = self.telemetry.get(sysid)
+            if v.custom_mode == ac.profile.auto_mode and v.heard > r.sent:
+                del self._resumes[sysid]
+            elif now - r.sent >= RESUME_CHECK * r.tries:
+                if r.tries >= RESUME_TRIES:
+                    del self._resumes[sysid]
+                    self.timeline.add(now, "error", ac.name, f"still in {ac.profile.mode_name(v.custom_mode)} "
+                                                             f"after {r.tries} returns to its mission")
+                    continue
+                r.tries += 1
+                self.timeline.add(now, "tcas", ac.name, f"still in {ac.profile.mode_name(v.custom_mode)} "
+                                                        f"after its advisory: back to the mission again")
+                self._spawn(self._send(ac, ac.profile.resume_altitude(sysid, ac.planned_altitude,
+                                                                      self.here(v)), None))
 
     @staticmethod
     def steerable(ac: Aircraft) -> bool:
@@ -223,6 +275,9 @@ class Avoidance:
             txn.ack_timeout = self.settings.period
             self.stats.commands += 1
             outcome = await self.hub.run(txn)
+            if outcome.result is CommandResult.CANCELLED and order is not None \
+                    and self._orders.get(ac.spec.sysid) is not order:
+                return      # superseded by a newer order or by the advisory's end
             if not outcome.ok:
                 self.stats.failed += 1
                 if order is not None:
