@@ -18,7 +18,7 @@ and each checked against invariants:
 The figures of the other parts of issue 6 (socket fuzzing, bad mission
 files, forged commands to a signing vehicle) come from tests/robustness.py.
 
-Usage: scripts/soak [--scenarios 200] [--seed 1] [--jobs 2] [--speedup 25]
+Usage: scripts/soak [--scenarios 200] [--seed 1] [--jobs 2] [--speedup 15]
 Prints the figures and the machine; writes out/soak.json (--json).
 """
 from __future__ import annotations
@@ -61,7 +61,8 @@ MEMORY_GROWTH_KB = 40_000
 OVERLOADED = 0.8         # SITL sim time / planner time below this: the machine did not keep up
 OVERLOAD_RTT = 3.0       # mission s: a vehicle (or the proxy) this late to answer was starved of CPU
 CHECK_SYSID = 254        # the read-back GCS (the planner is 255)
-SITL_HEAD_START = 40.0   # sim s the vehicles run before the planner's clock starts (about 1.6 s wall at 25x)
+SITL_HEAD_START = 30.0   # sim s the vehicles run before the planner's clock starts (about 2 s wall at 15x)
+REPORT_WALL = 120.0      # wall s a planner past its --max-duration gets to write its report and exit
 
 
 # ------------------------------------------------------------ scenario
@@ -74,7 +75,7 @@ class Scenario:
     events: list[str] = field(default_factory=list)    # planner --event
     faults: list[str] = field(default_factory=list)    # sitl --fault
     loss: float = 0.0              # proxy drop rate each way (0: no proxy)
-    max_duration: float = 1500.0
+    max_duration: float = 900.0    # mission s; the scenarios' runs take 100-400
 
     def describe(self) -> str:
         fleet = ",".join(f"{v.split(':')[0][:5]}{'/px4' if f == 'px4' else ''}"
@@ -494,7 +495,8 @@ def _run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
             planner_args += ["--event", e]
         planner = _start(planner_args, workdir / "planner.log")
         procs.append(planner)
-        deadline = time.monotonic() + sc.max_duration / speedup + 60
+        # ... and then draws its report, which takes a while on a busy machine
+        deadline = time.monotonic() + sc.max_duration / speedup + REPORT_WALL
         next_look = time.monotonic()
         while planner.poll() is None and time.monotonic() < deadline:
             rb.pump(0.2)
@@ -510,7 +512,7 @@ def _run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
                     if items is not None:
                         snapshots.setdefault(sysid, []).append(mission_crc(items, first[sysid]))
         if planner.poll() is None:
-            violations.append("stuck: the planner was still running after its --max-duration")
+            violations.append(f"stuck: the planner was still running {REPORT_WALL:.0f} s (wall) after its --max-duration")
             _stop(planner)
         for sysid in range(1, len(sc.vehicles) + 1):
             items = rb.mission(sysid)
@@ -611,7 +613,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenarios", type=int, default=200)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=2, help="scenarios run at once (distinct ports)")
-    ap.add_argument("--speedup", type=float, default=25.0,
+    ap.add_argument("--speedup", type=float, default=15.0,
                     help="as high as the machine holds: runs whose SITL fell below "
                          f"{OVERLOADED:.0%} of it are reported as overloaded")
     ap.add_argument("--quick", action="store_true", help="short scenarios (the test suite's)")
