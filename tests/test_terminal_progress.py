@@ -92,3 +92,25 @@ def test_rich_table_on_a_terminal_and_the_timeline_still_printed():
     # the timeline scrolls above the table, once per line
     assert plain.count("status    red      UNSTARTED -> WORKING: task S1-S2") == 1, plain[-2000:]
     assert plain.count("status    blue     UNSTARTED -> DEAD: battery") == 1
+
+
+def test_fixed_wings_take_off_before_multirotors_whatever_the_file_order(tmp_path):
+    """A plane climbing out low through a multirotor's standby point is a
+    conflict TCAS may not solve (the soak: 8 m and 2 m); the multirotors,
+    which go straight up, are launched after every plane."""
+    text = (ROOT / "missions" / "mixed.xml").read_text()
+    lines = text.splitlines(keepends=True)
+    copters = [i for i, ln in enumerate(lines) if "<aircraft" in ln and 'type="multirotor"' in ln]
+    planes = [i for i, ln in enumerate(lines) if "<aircraft" in ln and 'type="fixedwing"' in ln]
+    # each <aircraft .../> spans two lines here: swap the blocks so the copters come first
+    block = lambda idx: [ln for i in idx for ln in lines[i:i + 2]]   # noqa: E731
+    first = min(planes + copters)
+    last = max(planes + copters) + 2
+    reordered = lines[:first] + block(copters) + block(planes) + lines[last:]
+    f = tmp_path / "copters-first.xml"
+    f.write_text("".join(reordered))
+    mission = load_mission(f)
+    assert [a.type.value for a in mission.aircraft][:2] == ["multirotor", "multirotor"]
+    clock = MissionClock(speedup=20.0)
+    c = MissionController(mission, Hub(clock), clock, Timeline())
+    assert [a.name for a in c.launch_order()] == ["red", "blue", "green", "orange"]

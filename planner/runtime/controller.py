@@ -188,9 +188,18 @@ class MissionController:
             await self.clock.sleep(0.1)
 
     # -- step 2: initialisation ----------------------------------------------------
+    def launch_order(self) -> list[Aircraft]:
+        """Fixed wings first, each type in the file's order. A plane's
+        climb-out runs straight ahead, low, for a few hundred metres; a
+        multirotor already circling its standby point there at 30 m may
+        have neither room below (TCAS's floor) nor time to get out of the
+        way of a plane climbing through its level (the soak saw 8 m and 2 m).
+        A multirotor goes straight up from where it stands, after them."""
+        return sorted(self.state.aircraft.values(), key=lambda a: a.spec.type is not AircraftType.FIXED_WING)
+
     async def _initialise(self) -> None:
         first = True
-        for ac in self.state.aircraft.values():
+        for ac in self.launch_order():
             if not first:
                 await self.clock.sleep(self.mission.launch_interval)
             first = False
