@@ -264,15 +264,16 @@ def holder_violations(timeline: list[dict]) -> list[str]:
 
 def status_at(summary: dict, sysid: int, t: float) -> str:
     """'ac2 DEAD (landed by the operator)': an aircraft's status in the
-    planner at mission time t, from the run's timeline."""
+    planner at mission time t, from the run's timeline (the spans the
+    report's status chart draws)."""
+    from planner.report.gantt import status_spans
+    from planner.runtime.timeline import Event
     name = next((n for n, a in summary["aircraft"].items() if a["sysid"] == sysid), f"sysid {sysid}")
-    status = "UNSTARTED"
-    for e in summary["timeline"]:
-        if e["time"] > t:
-            break
-        if e["kind"] == "status" and e["subject"] == name and " -> " in e["text"]:
-            status = e["text"].split(" -> ", 1)[1].replace(": ", " (", 1) + ")"
-    return f"{name} {status}"
+    events = [Event(e["time"], e["kind"], e["subject"], e["text"]) for e in summary["timeline"]]
+    for start, end, status, why in status_spans(events, "status", name, "UNSTARTED", math.inf):
+        if start <= t < end:
+            return f"{name} {status}" + (f" ({why})" if why else "")
+    return name
 
 
 def executed_events(timeline: list[dict]) -> dict[str, int]:
