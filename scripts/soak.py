@@ -229,6 +229,21 @@ class Readback:
         return None
 
     def mission(self, sysid: int) -> list[MissionItem] | None:
+        """The vehicle's mission, read twice over: a download is a COUNT then
+        one request per item, and a vehicle that serves it while an upload
+        commits in between (the SITL's PX4 personality does; real PX4 and
+        ArduPilot refuse a download during an upload) hands out the old count
+        with the new items. Two equal readings in a row are one mission; None
+        when they differ (not a snapshot) or the vehicle does not answer."""
+        first = self._download(sysid)
+        if first is None:
+            return None
+        second = self._download(sysid)
+        if second is None or mission_crc(second) != mission_crc(first):
+            return None
+        return first
+
+    def _download(self, sysid: int) -> list[MissionItem] | None:
         count = self._ask(sysid, mav.MAVLink_mission_request_list_message(sysid, 1, 0),
                           lambda m: m.get_type() == "MISSION_COUNT")
         if count is None:

@@ -140,3 +140,67 @@ def test_the_soak_reports_the_robustness_figures_from_their_own_runs():
     assert lines["fuzz inputs tried / crashes"] == "200 / 0"
     assert lines["bad files tried / tracebacks"].startswith("3 / 0")
     assert lines["unsigned or replayed commands sent / accepted"].startswith("12 / 0 (signed: 3 of 3 obeyed")
+
+
+def test_a_reading_that_spans_an_upload_is_not_taken_for_a_mission():
+    """The long soak once counted a PX4 copter as holding a mission never
+    sent: the read-back had the old mission's count (2) and the new one's
+    items (an upload committed between its requests). The read-back now
+    reads twice and takes a mission only when both readings agree. Here a
+    fake vehicle on a real UDP socket swaps its mission after the first
+    COUNT it answers, as that upload did."""
+    import socket
+    import threading
+    import time
+
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    def wp(lat):
+        return soak.MissionItem(16, 6, x=lat, y=12700000, z=30.0)
+
+    old, new = [wp(434600000), wp(434610000)], [wp(434620000), wp(434630000), wp(434640000)]
+    held = {"mission": old, "counts": 0}
+    rb = soak.Readback()
+    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    vehicle.bind(("127.0.0.1", 0))
+    vehicle.settimeout(0.1)
+    enc, dec, stop = mav.MAVLink(None, srcSystem=1, srcComponent=1), mav.MAVLink(None), threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            vehicle.sendto(mav.MAVLink_heartbeat_message(2, 12, 0, 0, 4, 3).pack(enc), ("127.0.0.1", rb.port))
+            try:
+                data, addr = vehicle.recvfrom(65535)
+            except socket.timeout:
+                continue
+            for m in dec.parse_buffer(data) or []:
+                items = held["mission"]
+                if m.get_type() == "MISSION_REQUEST_LIST":
+                    reply = mav.MAVLink_mission_count_message(254, 190, len(items), 0)
+                    held["counts"] += 1
+                    if held["counts"] == 1:
+                        held["mission"] = new          # the upload commits right after this COUNT
+                elif m.get_type() == "MISSION_REQUEST_INT":
+                    reply = items[m.seq].to_message(254, 190, m.seq)
+                else:
+                    continue
+                vehicle.sendto(reply.pack(enc), addr)
+
+    server = threading.Thread(target=serve, daemon=True)
+    server.start()
+    try:
+        end = time.monotonic() + 30
+        while 1 not in rb.addr and time.monotonic() < end:
+            rb.pump(0.1)
+        mixed = rb._download(1)                     # one reading alone takes the mix for a mission ...
+        assert mixed is not None and len(mixed) == 2 and mixed[0] == new[0]
+        assert soak.mission_crc(mixed) not in (soak.mission_crc(old), soak.mission_crc(new))
+        held.update(mission=old, counts=0)
+        assert rb.mission(1) is None                # ... two that disagree are no snapshot
+        got = rb.mission(1)                         # the vehicle holds one mission again: read
+        assert got is not None and soak.mission_crc(got) == soak.mission_crc(new)
+    finally:
+        stop.set()
+        server.join(5)
+        vehicle.close()
+        rb.close()
