@@ -66,10 +66,16 @@ class AutopilotProfile:
     def wrap_mission(self, home: MissionItem, items: list[MissionItem]) -> list[MissionItem]:
         return [home, *items] if self.home_at_seq0 else list(items)
 
-    def launch(self, sysid: int, takeoff_altitude: float) -> list[CommandTransaction]:
+    def launch(self, sysid: int, takeoff_altitude: float,
+               first_seq: int | None = None) -> list[CommandTransaction]:
         """Commands that start an uploaded mission from the ground (ArduPlane
-        arms in AUTO and flies the mission's NAV_TAKEOFF)."""
-        return [self.set_mode(sysid, self.auto_mode), self.arm(sysid)]
+        arms in AUTO and flies the mission's NAV_TAKEOFF). From `first_seq`
+        when given: a vehicle that has flown keeps its mission's current item
+        through a new upload (ArduPilot resumes there with MIS_RESTART 0), so
+        a plane relaunched after a landing started at its old Land item and
+        disarmed at once (the soak, seed 100124)."""
+        start = [] if first_seq is None else [self._cmd(sysid, MAV.MAV_CMD_DO_SET_MISSION_CURRENT, first_seq)]
+        return start + [self.set_mode(sysid, self.auto_mode), self.arm(sysid)]
 
     def start_mission(self, sysid: int, seq: int) -> list[CommandTransaction]:
         """Commands that make an airborne vehicle fly a new mission from `seq`."""
@@ -120,7 +126,9 @@ class ArduCopterProfile(AutopilotProfile):
     def mode_name(self, custom_mode: int) -> str:
         return mavutil.mode_mapping_acm.get(custom_mode, f"mode {custom_mode}")
 
-    def launch(self, sysid: int, takeoff_altitude: float) -> list[CommandTransaction]:
+    def launch(self, sysid: int, takeoff_altitude: float,
+               first_seq: int | None = None) -> list[CommandTransaction]:
+        # the mission is started from plan.first_seq once climbed (start_mission)
         return [self.set_mode(sysid, COPTER_GUIDED), self.arm(sysid),
                 self._cmd(sysid, MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, takeoff_altitude)]
 

@@ -30,3 +30,17 @@ def test_profiles_come_from_the_heartbeat():
     assert profile_for(MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, MAV.MAV_TYPE_FIXED_WING) is ARDUPLANE
     assert profile_for(MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, MAV.MAV_TYPE_QUADROTOR) is ARDUCOPTER
     assert profile_for(MAV.MAV_AUTOPILOT_PX4, MAV.MAV_TYPE_FIXED_WING) is PX4
+
+
+def test_a_relaunch_from_the_ground_starts_the_new_mission_at_its_first_item():
+    """A plane relaunched after a forced landing kept its old current item
+    (the Land) through the new upload, armed in AUTO, "landed" and disarmed
+    (the soak, seed 100124): a relaunch names the first item before AUTO."""
+    first = [(c.command, c.params[:2]) for c in ARDUPLANE.launch(3, 40.0)]
+    assert first == [(MAV.MAV_CMD_DO_SET_MODE, (1.0, 10.0)), (MAV.MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 0.0))]
+    again = [(c.command, c.params[0]) for c in ARDUPLANE.launch(3, 40.0, first_seq=1)]
+    assert again[0] == (MAV.MAV_CMD_DO_SET_MISSION_CURRENT, 1.0)
+    assert [c for c, _ in again[1:]] == [MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_CMD_COMPONENT_ARM_DISARM]
+    assert [c.command for c in PX4.launch(3, 40.0, first_seq=0)][0] == MAV.MAV_CMD_DO_SET_MISSION_CURRENT
+    # ArduCopter takes off in GUIDED and starts the mission at its first item once up
+    assert MAV.MAV_CMD_DO_SET_MISSION_CURRENT not in [c.command for c in ARDUCOPTER.launch(3, 40.0, 1)]

@@ -254,7 +254,9 @@ class MissionController:
             if airborne:
                 failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
             else:
-                failure = await self._commands(ac, ac.profile.launch(ac.spec.sysid, TAKEOFF_ALTITUDE))
+                # a relaunch (it has flown) names the first item: the old current one may be a Land
+                failure = await self._commands(ac, ac.profile.launch(ac.spec.sysid, TAKEOFF_ALTITUDE,
+                                                                     plan.first_seq if ac.launched else None))
         if failure is None and not airborne and ac.profile.climbs_before_mission:
             ac.launched = True   # flying: watched by TCAS and health from now on
             failure = await self._climb_then_start(ac, plan)
