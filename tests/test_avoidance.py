@@ -122,6 +122,8 @@ def test_dead_aircraft_still_in_the_air_are_steered_apart_unless_out_of_reach():
     back = _aircraft(4, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, standby_pending=True)
     fleet = [copter, plane, lost, back]
     assert [Avoidance.steerable(a) for a in fleet] == [True, True, False, True]
+    relaunching = _aircraft(5, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, reviving=True)
+    assert Avoidance.steerable(relaunching)       # taking off again, from where it came down
     hub = _AcceptingHub()
     rig = _Rig(fleet, hub)
 

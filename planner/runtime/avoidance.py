@@ -260,12 +260,13 @@ class Avoidance:
         """Whether TCAS commands it. A DEAD aircraft still in the air is
         traffic all the same: one coming down on a landing, or a revived one
         flying the planner's mission back to standby, is steered like a live
-        one (two of them once met 9 m apart, neither told to move). One whose
-        link is lost, or that a pilot, another GCS or its own failsafe has
-        taken, is left to them."""
+        one (two of them once met 9 m apart, neither told to move), and so is
+        one being relaunched (a revived copter took off under the one that had
+        taken over its task: 0 m and 4.9 m). One whose link is lost, or that a
+        pilot, another GCS or its own failsafe has taken, is left to them."""
         if ac.profile is None:
             return False
-        return ac.status is not AircraftStatus.DEAD or ac.landing or ac.standby_pending
+        return ac.status is not AircraftStatus.DEAD or ac.landing or ac.standby_pending or ac.reviving
 
     async def _send(self, ac: Aircraft, txns: list[CommandTransaction], order: _Order | None) -> None:
         """Run the commands in order, each resent every period until its

@@ -442,6 +442,8 @@ class MissionController:
         """Send a revived aircraft back to its standby point (taking off
         again if it is on the ground); it is ALIVE once it circles there."""
         try:
+            # on the ground where it died, maybe under the one that took its task over
+            await self._departure_clear(ac)
             if await self._launch(ac):
                 ac.revive_requested = False
                 ac.standby_pending = True
