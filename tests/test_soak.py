@@ -105,7 +105,7 @@ def test_generated_scenarios_are_valid_and_seeded(tmp_path):
 def test_short_soak_passes_every_invariant(tmp_path):
     out = tmp_path / "soak.json"
     proc = subprocess.run([sys.executable, "scripts/soak.py", "--scenarios", "3", "--quick",
-                           "--speedup", "20", "--seed", "3", "--json", str(out)],
+                           "--speedup", "15", "--seed", "3", "--json", str(out)],
                           cwd=ROOT, capture_output=True, text=True, timeout=600)
     report = json.loads(out.read_text())
     text = proc.stdout
