@@ -205,15 +205,24 @@ class MissionController:
             await self.clock.sleep(0.1)
 
     # -- step 2: initialisation ----------------------------------------------------
+    def launch_order(self) -> list[Aircraft]:
+        """Fixed wings first, each type in the file's order. A plane's
+        climb-out runs straight ahead, low, for a few hundred metres; a
+        multirotor already circling its standby point there at 30 m may
+        have neither room below (TCAS's floor) nor time to get out of the
+        way of a plane climbing through its level (the soak saw 8 m and 2 m).
+        A multirotor goes straight up from where it stands, after them."""
+        return sorted(self.state.aircraft.values(), key=lambda a: a.spec.type is not AircraftType.FIXED_WING)
+
     async def _initialise(self) -> None:
         """Send every aircraft to its standby point, one launch every
-        launch_interval in fleet order. Launches overlap: a multirotor's
+        launch_interval in launch order (launch_order). Launches overlap: a multirotor's
         climb is flight time, not a reason to keep the rest of the fleet on
         the ground. An aircraft whose departure is not clear yet (see
         _first_clear) lets the next one whose departure is clear go
         first; after DEPARTURE_WAIT s without a launch, the first waiting
         one goes anyway."""
-        pending = list(self.state.aircraft.values())
+        pending = self.launch_order()
         launches: list[asyncio.Task] = []
         last = self.now()
         while pending:
@@ -237,6 +246,13 @@ class MissionController:
             await self._launch_with_retries(ac)
         finally:
             self._departing.discard(ac.name)
+
+    async def _departure_clear(self, ac: Aircraft, limit: float = DEPARTURE_WAIT) -> None:
+        """Hold a relaunch while the air over where it stands is not clear
+        (see _first_clear), at most `limit` mission seconds."""
+        end = self.now() + limit
+        while self.now() < end and self._first_clear([ac]) is None:
+            await self.clock.sleep(0.5)
 
     def _first_clear(self, pending: list[Aircraft]) -> Aircraft | None:
         """The first of `pending` that may take off now: none would take off
@@ -283,7 +299,9 @@ class MissionController:
             if airborne:
                 failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
             else:
-                failure = await self._commands(ac, ac.profile.launch(ac.spec.sysid, TAKEOFF_ALTITUDE))
+                # a relaunch (it has flown) names the first item: the old current one may be a Land
+                failure = await self._commands(ac, ac.profile.launch(ac.spec.sysid, TAKEOFF_ALTITUDE,
+                                                                     plan.first_seq if ac.launched else None))
         if failure is None and not airborne and ac.profile.climbs_before_mission:
             ac.launched = True   # flying: watched by TCAS and health from now on
             failure = await self._climb_then_start(ac, plan)
@@ -409,7 +427,7 @@ class MissionController:
             if ac.status is AircraftStatus.DEAD:
                 return f"{name} is DEAD already"
             self.timeline.add(now, "operator", name, "land: landing sequence commanded")
-            self._declare_dead(now, ac, "landed by the operator")
+            self._declare_dead(now, ac, "landed by the operator", landing=True)
             self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
             return f"land sent to {name}"
         return f"unknown action {action!r} (kill, revive, land)"
@@ -460,7 +478,7 @@ class MissionController:
             if reason:
                 if v.alert and now - v.alert_time < 10.0:
                     reason += f" ({v.alert})"
-                self._declare_dead(now, ac, reason)
+                self._declare_dead(now, ac, reason, landing=v.battery_failing)
 
     def _sickness(self, now: float, ac: Aircraft, v: VehicleState) -> str:
         """Why the aircraft cannot fly a task now, or "" when it can."""
@@ -486,9 +504,12 @@ class MissionController:
         """Send a revived aircraft back to its standby point (taking off
         again if it is on the ground); it is ALIVE once it circles there."""
         try:
+            # on the ground where it died, maybe under the one that took its task over
+            await self._departure_clear(ac)
             if await self._launch(ac):
                 ac.revive_requested = False
                 ac.standby_pending = True
+                ac.landing = False       # its standby mission replaced the landing
         finally:
             ac.reviving = False
 
@@ -517,13 +538,14 @@ class MissionController:
                               f"battery {self.vehicle(ac).battery_remaining} % leaves "
                               f"{self._usable_time(ac):.0f} s above the reserve; {task.name} needs "
                               f"{need + back:.0f} s with the way back: relieved, landing")
-            self._declare_dead(now, ac, "relieved: its battery would not last the task")
+            self._declare_dead(now, ac, "relieved: its battery would not last the task", landing=True)
             self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
 
-    def _declare_dead(self, now: float, ac: Aircraft, reason: str) -> None:
+    def _declare_dead(self, now: float, ac: Aircraft, reason: str, landing: bool = False) -> None:
         v = self.vehicle(ac)
         ac.death = (v.x, v.y, v.alt)
         ac.death_reason = reason
+        ac.landing = landing
         self.state.set_aircraft(now, ac, AircraftStatus.DEAD, reason)
         if ac.task is not None:
             task = self.state.tasks[ac.task]
