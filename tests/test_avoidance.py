@@ -57,6 +57,7 @@ class _AcceptingHub:
     def __init__(self, unanswered: frozenset[int] = frozenset()) -> None:
         self.commands: list[tuple[int, int, tuple]] = []
         self.routes: dict[int, object] = {}
+        self.signing = None
         self.unanswered = unanswered
         self.pending: list = []
 

@@ -138,8 +138,9 @@ def test_a_stopped_pair_stays_in_resolution_while_it_is_not_clear():
                for d in held([hover(1, -20, 74, 0.05), hover(2, 20, 86, 0.05)]))
     # ALIM apart but one still sinking toward the other
     assert all(d.cleared == [] for d in held([hover(1, -20, 64, 0.05), hover(2, 20, 96, 0.05, vz=-1.0)]))
-    # one right above the other (within DMOD): going back to 80 m would be a collision
-    assert all(d.cleared == [] for d in held([hover(1, -2, 64), hover(2, 2, 96)]))
+    # one right above the other (within DMOD), less than 2 x ALIM apart: still
+    # inside in Paparazzi's sense (2 x ALIM apart ends it: tests/test_tcas_clearing.py)
+    assert all(d.cleared == [] for d in held([hover(1, -2, 67), hover(2, 2, 93)]))
     # ALIM apart but still closing fast horizontally (tau within tau_ta): not clear yet
     assert all(d.cleared == [] for d in held([hover(1, -60, 64, 8.0), hover(2, 60, 96, 8.0)], cycles=2))
 
