@@ -107,20 +107,38 @@ def run_planner(processes: Processes, mission_file: str, port: int, speedup: flo
     return planner.returncode, out, summary
 
 
-def need(module: str):
-    """Import a third-party client the interoperability tests drive. Outside
-    scripts/test a missing one skips with its name; under scripts/test
-    (MAVCOOP_STRICT=1, which installs them all) it is an error, so no
-    interop test can quietly vanish from CI."""
-    import importlib
-
+def unavailable(reason: str) -> None:
+    """A tool or client a test module needs is missing: outside scripts/test
+    the module skips, saying why; under scripts/test (MAVCOOP_STRICT=1, which
+    installs everything) it is an error, so no test can quietly vanish from CI."""
     import pytest
+    if os.environ.get("MAVCOOP_STRICT") == "1":
+        pytest.fail(f"{reason} (scripts/test should have installed it)", pytrace=False)
+    pytest.skip(f"{reason} (scripts/test installs it)", allow_module_level=True)
+
+
+def need(module: str, version_prefix: str = ""):
+    """Import a third-party client the interoperability tests drive (see
+    unavailable); `version_prefix`, e.g. "4.", the major version they speak."""
+    import importlib
     try:
-        return importlib.import_module(module)
+        mod = importlib.import_module(module)
     except ImportError:
-        if os.environ.get("MAVCOOP_STRICT") == "1":
-            raise
-        pytest.skip(f"{module} is not installed (scripts/test installs it)", allow_module_level=True)
+        unavailable(f"{module} is not installed")
+    version = getattr(mod, "__version__", "")
+    if not version.startswith(version_prefix):
+        unavailable(f"needs {module} {version_prefix}x, found {version}")
+    return mod
+
+
+def need_program(name: str) -> str:
+    """The path of a program a test drives, the venv's first (see unavailable)."""
+    import shutil
+    import sys
+    path = shutil.which(name, path=str(Path(sys.executable).parent)) or shutil.which(name)
+    if path is None:
+        unavailable(f"{name} is not installed")
+    return path
 
 
 def tolerant_copy(mission_file: Path, folder: Path) -> Path:

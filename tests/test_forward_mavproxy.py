@@ -25,7 +25,6 @@ pexpect = need("pexpect")
 need("MAVProxy")
 from .test_interop_mavproxy import LINE, MAVPROXY, MODULES, stop  # noqa: E402
 
-pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="mavproxy.py not installed")
 SPEEDUP = 5    # MAVProxy reads the fleet's telemetry at 5x its rate in one Python thread
 WATCHED = 3    # MAVProxy's --target-system: blue in missions/paper.xml
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import sys
 from pathlib import Path
 
@@ -22,11 +21,10 @@ from .support import need  # noqa: E402
 pexpect = need("pexpect")
 need("MAVProxy")
 
-from .support import free_udp_port  # noqa: E402
+from .support import free_udp_port, need_program  # noqa: E402
 from .test_interop_pymavlink import HOME, ITEMS, SPEEDUP, write_wpl  # noqa: E402
 
-MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent)) or shutil.which("mavproxy.py")
-pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="mavproxy.py not installed")
+MAVPROXY = need_program("mavproxy.py")
 
 LINE = re.compile(r"^(\d+) (\d+) (-?[\d.]+) (-?[\d.]+) (-?[\d.]+) p1=(-?[\d.]+) p2=(-?[\d.]+) p3=(-?[\d.]+) "
                   r"p4=(-?[\d.]+) cur=(\d) auto=(\d)\s*$", re.M)

@@ -10,7 +10,6 @@ import socket
 import sys
 from pathlib import Path
 
-import pytest
 
 from planner.mission.xmlio import load_mission
 
@@ -20,7 +19,6 @@ pexpect = need("pexpect")
 need("MAVProxy")
 from .test_interop_mavproxy import MAVPROXY  # noqa: E402
 
-pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="mavproxy.py not installed")
 SPEEDUP = 20
 
 

@@ -10,9 +10,7 @@ import time
 import pytest
 
 from .support import need  # noqa: E402
-mavsdk = need("mavsdk")
-if not mavsdk.__version__.startswith("4."):
-    pytest.skip(f"needs mavsdk 4.x, found {mavsdk.__version__}", allow_module_level=True)
+mavsdk = need("mavsdk", "4.")
 
 from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, Vehicle  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
