@@ -22,14 +22,16 @@ Stacks (multi-threat). tau_ra gives a pair time for each member to move
 half the ALIM they need; in a stack the outer aircraft move a whole ALIM or
 more alone (the middle of three holds), so the pairs of a stack (three
 that meet at once: the pair has a common partner) whose chain of conflicts
-is L >= 3 long are resolved earlier, at (L - 1) x tau_ra capped by tau_ta. Targets aim a third of ALIM past a partner that holds or goes the
-same way (an altitude loop closes the last metres of a step slowly), are
+is L >= 3 long are resolved earlier, at (L - 1) x tau_ra capped by tau_ta.
+Targets aim a third of ALIM past a partner that holds or goes the same way
+(an altitude loop closes the last metres of a step slowly), are
 worked out again when the stack around an aircraft changes (and may then
 weaken, never turning back past where it is), and the orientation of a new
 pair follows the chains already there, so a stack has no cycle.
 
-End. A pair clears after `clear_cycles` checks of horizontal divergence,
-or of ALIM vertical separation, not closing vertically, with tau beyond
+End. A pair clears after `clear_cycles` checks of it opening while not
+inside (within DMOD and 2 x ALIM vertically, Paparazzi's test), or of ALIM
+vertical separation, not closing vertically, outside DMOD with tau beyond
 tau_ta (TCAS II's "clear of conflict"; two hovering multirotors): a new RA
 needs tau_ra, so the way back to the planned altitudes does not start one.
 """
@@ -46,7 +48,7 @@ HUGE = 1e9
 CO_ALTITUDE = 0.5      # m: closer than this, two aircraft are "at equal altitude"
 WRONG_WAY = 0.5        # m/s against the advised sense counts as not complying
 PROGRESS = 0.5         # m an aircraft must have moved its way after reversal_cycles
-BEYOND = 1 / 3
+BEYOND = 1 / 3         # of ALIM: how far past a partner's level a stacked target aims
 DENSE_MAX = 200        # up to this many aircraft every pair is screened directly
 
 
@@ -170,7 +172,11 @@ class Tcas:
         near_h = r2 < s.dmod ** 2
         level = np.abs(dz) < s.zthr
         hmd_ok = miss2 < s.hmd ** 2 if s.hmd > 0 else True
-        ra = (((tau < s.tau_ra) & hmd_ok) | near_h) & (level | (t_coalt < s.tau_ra))
+        # Within DMOD a new RA needs the pair not to be opening (hovering or
+        # closing): one cleared as it opens, 2 x ALIM apart, is not called
+        # back into resolution by its own way back to its planned altitude.
+        held = near_h & (closing > -WRONG_WAY * np.sqrt(r2))
+        ra = (((tau < s.tau_ra) & hmd_ok) | held) & (level | (t_coalt < s.tau_ra))
         ta = ((tau < s.tau_ta) | near_h) & (level | (t_coalt < s.tau_ta))
         # Apart and opening: no return into conflict. "Apart" is Paparazzi's
         # not inside (within DMOD and 2 x ALIM vertically): two multirotors

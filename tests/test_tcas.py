@@ -371,6 +371,8 @@ def check_properties(flyers, losses, decisions, two: bool, stacks: bool = False)
 
 
 @settings(max_examples=2 * EXAMPLES, deadline=None)
+# cleared 2 x ALIM apart while still within DMOD, opening slowly: its way back must not start a second RA
+@example(angle=22.0, speed_a=8.0, speed_b=8.0, miss=0.0, dz0=2.0, climb=0.0)
 @given(angle=st.floats(0, 180), speed_a=st.floats(8, 22), speed_b=st.floats(8, 22),
        miss=st.floats(0, 8), dz0=st.floats(-12, 12), climb=st.sampled_from([0.0, 0.0, 1.5, -1.5]))
 def test_two_aircraft_encounters_are_resolved_without_loss_reversal_or_oscillation(
