@@ -688,7 +688,7 @@ class MissionController:
         idle = [a for a in self.state.aircraft.values() if a.idle]
         if not idle:
             # nobody to start (a death while the backup is still on its way
-            # to standby): the search would get no aircraft at all
+            # to standby): a plan now could not be flown by anyone
             return []
         open_tasks = [t for t in self.state.tasks.values()
                       if t.status is TaskStatus.UNALLOCATED and (not t.lanes or t.next_lane < len(t.lanes))]
