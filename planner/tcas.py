@@ -50,6 +50,12 @@ WRONG_WAY = 0.5        # m/s against the advised sense counts as not complying
 PROGRESS = 0.5         # m an aircraft must have moved its way after reversal_cycles
 BEYOND = 1 / 3         # of ALIM: how far past a partner's level a stacked target aims
 DENSE_MAX = 200        # up to this many aircraft every pair is screened directly
+# How an aircraft is assumed to answer an advisory when a sense is chosen (TCAS II
+# models its own response the same way, 5 s and 0.25 g for a pilot): the command
+# reaches it within a cycle and its link, then its vertical speed changes at
+# RESPONSE_ACCEL (the built-in fixed wing 3 m/s^2, multirotor 2.5) up to its rate.
+RESPONSE_DELAY = 0.3   # s
+RESPONSE_ACCEL = 2.5   # m/s^2
 
 
 class Threat(enum.IntEnum):
@@ -67,6 +73,10 @@ class Track:
     velocity: tuple[float, float, float]
     age: float             # seconds since the report
     planned_altitude: float
+    climb_rate: float = 5.0    # m/s it can climb and sink when advised (ArduPlane TECS_CLMB_MAX,
+    sink_rate: float = 5.0     # TECS_SINK_MAX; a multirotor WPNAV_SPEED_UP/DN 2.5 and 1.5)
+    follows: bool = True       # False during its takeoff climb (MAV_LANDED_STATE_TAKEOFF): ArduPlane's
+                               # NAV_TAKEOFF climbs to its altitude whatever DO_CHANGE_ALTITUDE says
 
 
 @dataclass(frozen=True)
@@ -133,12 +143,18 @@ class Tcas:
         self.pairs: dict[tuple[int, int], _Pair] = {}
         self.manoeuvres: dict[int, _Manoeuvre] = {}
         self._reversing: set[int] = set()   # members of pairs reversed this cycle
+        self._rates: dict[int, tuple[float, float]] = {}   # sysid -> (climb, sink) m/s this cycle
+        self._bound: set[int] = set()       # sysids that cannot follow an advisory this cycle (takeoff)
+        self._alt: dict[int, float] = {}
+        self._vz: dict[int, float] = {}
+        self._planned: dict[int, float] = {}
 
     def in_resolution(self, sysid: int) -> bool:
         return sysid in self.manoeuvres
 
     # -- screening: all pairs at once ------------------------------------------------
-    def _screen(self, p: np.ndarray, v: np.ndarray, extra: list[tuple[int, int]]) -> _PairMetrics:
+    def _screen(self, p: np.ndarray, v: np.ndarray, extra: list[tuple[int, int]],
+                alone: np.ndarray | None = None) -> _PairMetrics:
         s = self.s
         n = len(p)
         if n <= DENSE_MAX:
@@ -177,6 +193,14 @@ class Tcas:
         # back into resolution by its own way back to its planned altitude.
         held = near_h & (closing > -WRONG_WAY * np.sqrt(r2))
         ra = (((tau < s.tau_ra) & hmd_ok) | held) & (level | (t_coalt < s.tau_ra))
+        if alone is not None and alone.any():
+            # One that cannot follow an advisory yet (its takeoff climb) leaves
+            # the whole ALIM to the other, where tau_ra gives each half of it:
+            # resolved at 2 x tau_ra (within tau_ta), as a stack's outer ones
+            # (not while both are climbing out: neither could do anything yet).
+            early = min(2.0 * s.tau_ra, s.tau_ta)
+            lone = alone[i] ^ alone[j]
+            ra |= lone & (tau < early) & hmd_ok & (level | (t_coalt < early))
         ta = ((tau < s.tau_ta) | near_h) & (level | (t_coalt < s.tau_ta))
         # Apart and opening: no return into conflict. "Apart" is Paparazzi's
         # not inside (within DMOD and 2 x ALIM vertically): two multirotors
@@ -222,7 +246,7 @@ class Tcas:
                     out.cleared.append(key)
         new: list[tuple[float, tuple[int, int]]] = []
         if len(fresh) >= 2:
-            m = self._screen(p, v, tracked)
+            m = self._screen(p, v, tracked, np.array([not t.follows for t in fresh], dtype=bool))
             watched = np.zeros(len(m.i), dtype=bool)
             if tracked:
                 n = len(fresh)
@@ -247,6 +271,9 @@ class Tcas:
         alt = {sid: float(p[k, 2]) for sid, k in index.items()}
         vz = {sid: float(v[k, 2]) for sid, k in index.items()}
         planned = {t.sysid: t.planned_altitude for t in fresh}
+        self._rates = {t.sysid: (t.climb_rate, t.sink_rate) for t in fresh}
+        self._bound = {t.sysid for t in fresh if not t.follows}
+        self._alt, self._vz, self._planned = alt, vz, planned
         new += self._multi_threat(keep, new, alt, vz, planned)
         self._check_compliance(keep, alt, vz, out)
 
@@ -305,42 +332,61 @@ class Tcas:
 
     def _upper(self, a: int, b: int, alt: dict[int, float], vz: dict[int, float], tau: float,
                pairs: dict, planned: dict[int, float], down: dict[int, list[int]]) -> int:
-        """Which of a new pair goes up: the one higher at the closest
-        approach (unless a chain of pairs already puts it below), its altitude
-        projected with its vertical speed up to its planned level (TCAS II's
-        sense; for two level aircraft the one already
-        higher, and one climbing through the other's level is not told to
-        reverse its climb, Paparazzi's rule for a climbing peer); at equal
-        altitude the one already climbing (or the other of one already
-        descending) for its other conflicts, else the higher sysid."""
+        """Which of a new pair goes up (unless a chain of pairs already puts
+        one below the other): TCAS II's choice of sense, from the vertical
+        separation each orientation would give at the closest approach with
+        both aircraft answering (`_response`). The one higher now goes up
+        (the non-crossing sense) when that gives ALIM or at least as much as
+        crossing; otherwise they cross (one climbing fast from well below,
+        too close to stop, keeps its climb). At equal altitude the sense that
+        gives more, then the one already climbing (or the other of one
+        already descending) for its other conflicts, else the higher sysid."""
         # One already below the other through a chain of pairs in resolution
         # stays below: a stack stays a stack (no cycle), whatever a metre says.
         if _reaches(down, a, b):
             return a
         if _reaches(down, b, a):
             return b
-        # to the closest approach (at most tau_ta, for a stack resolved early),
-        # an aircraft climbing or descending to its planned level stopping there
+        # TCAS II's sense selection: model both senses to the closest approach
+        # (at most tau_ta, for a stack resolved early), each aircraft answering
+        # its advisory (delay, then acceleration to its rate) from the vertical
+        # speed it reports; keep the order the pair has now (non-crossing)
+        # when that still gives ALIM, else take the sense that gives more.
         ahead = min(max(tau, 0.0), self.s.tau_ta)
 
-        def at(x: int) -> float:
-            z = alt[x] + vz[x] * ahead
-            goal = planned.get(x)
-            if goal is not None and (goal - alt[x]) * vz[x] > 0:
-                z = min(z, goal) if vz[x] > 0 else max(z, goal)
-            return z
+        def at(x: int, sense: int) -> float:
+            """Where x will be at the closest approach if told `sense`. One in
+            its takeoff climb, deaf to it, may keep its climb or level off at
+            its takeoff altitude: take the worse end for this sense (so an
+            aircraft is not sent under a climber it cannot stop)."""
+            if x not in self._bound:
+                return _response(alt[x], vz[x], sense, ahead, *self._rates[x])
+            ends = (alt[x], self._own_path(x, ahead))
+            return min(ends) if sense > 0 else max(ends)
 
-        dz = at(b) - at(a)
-        if abs(dz) < CO_ALTITUDE:
-            dz = alt[b] - alt[a]
+        up_a, up_b = at(a, +1) - at(b, -1), at(b, +1) - at(a, -1)
+        dz = alt[b] - alt[a]
         if abs(dz) >= CO_ALTITUDE:
-            return b if dz > 0 else a
+            higher, kept, crossing = (b, up_b, up_a) if dz > 0 else (a, up_a, up_b)
+            if kept >= self.s.alim or kept >= crossing:
+                return higher
+            return a + b - higher
+        if abs(up_a - up_b) >= CO_ALTITUDE:
+            return a if up_a > up_b else b
         sa, sb = (self._sense_now(x, pairs) for x in (a, b))
         if sa > 0 or sb < 0:
             return a
         if sb > 0 or sa < 0:
             return b
         return max(a, b)
+
+    def _own_path(self, x: int, ahead: float) -> float:
+        """Where x will be `ahead` s from now on its own path: its vertical
+        speed, up to its planned level (one climbing out to its mission)."""
+        z, goal = self._alt[x] + self._vz[x] * ahead, self._planned.get(x)
+        if goal is not None and (goal - self._alt[x]) * self._vz[x] > 0:
+            z = min(z, goal) if self._vz[x] > 0 else max(z, goal)
+        return z
 
     @staticmethod
     def _sense_now(sysid: int, pairs: dict[tuple[int, int], _Pair]) -> int:
@@ -370,8 +416,8 @@ class Tcas:
             gap_rate = vz[upper] - vz[lower]      # < 0: the vertical gap is closing
             for me in key:
                 man = self.manoeuvres.get(me)
-                if man is None or man.sense == 0:
-                    pair.wrong[me] = 0
+                if man is None or man.sense == 0 or me in self._bound:
+                    pair.wrong[me] = 0     # (one in its takeoff climb is not disobeying)
                     continue
                 # against its sense, and not merely settling back onto a target
                 # it overshot (a weakened advisory, an altitude loop's overshoot)
@@ -390,7 +436,7 @@ class Tcas:
                                                  f"at {abs(vz[me]):.1f} m/s against its advisory"))
                     break
         for me, man in self.manoeuvres.items():
-            if me not in alt or man.sense == 0 or man.reported:
+            if me not in alt or man.sense == 0 or man.reported or me in self._bound:
                 continue
             man.cycles += 1
             moved = (alt[me] - man.start_alt) * man.sense
@@ -495,6 +541,12 @@ class Tcas:
                         return targets[j] + sense * s.alim * BEYOND
                     if j in alt and senses.get(j) == 0:
                         return alt[j] + sense * s.alim * BEYOND
+                    if j in self._bound:
+                        # climbing out, deaf to its advisory: anywhere from here
+                        # to its own path's altitude when they meet
+                        tau = self.pairs[(min(x, j), max(x, j))].tau
+                        ends = (alt[j], self._own_path(j, min(max(tau, 0.0), s.tau_ta)))
+                        return max(ends) if sense > 0 else min(ends)
                     return alt.get(j)
 
                 if sense > 0:
@@ -571,6 +623,20 @@ class Tcas:
                 moved = True
             if not moved:
                 break
+
+
+def _response(z: float, vz: float, sense: int, t: float, climb: float, sink: float) -> float:
+    """Altitude t s ahead of one told to go `sense` now: its vertical speed
+    held for RESPONSE_DELAY, then changed at RESPONSE_ACCEL toward its climb
+    (or sink) rate; one already faster that way keeps its speed."""
+    d = min(t, RESPONSE_DELAY)
+    z, t = z + vz * d, t - d
+    want = climb if sense > 0 else -sink
+    if (want - vz) * sense <= 0:
+        return z + vz * t
+    acc = RESPONSE_ACCEL * sense
+    ramp = min(t, (want - vz) / acc)
+    return z + vz * ramp + 0.5 * acc * ramp ** 2 + want * (t - ramp)
 
 
 def closest_approach(a: Track, b: Track) -> tuple[float, float, float]:

@@ -11,7 +11,7 @@ import math
 import os
 from dataclasses import dataclass, field
 
-from hypothesis import example, given, settings, strategies as st
+from hypothesis import assume, example, given, settings, strategies as st
 
 from planner.mission.model import TcasSettings
 from planner.tcas import Tcas, Threat, Track
@@ -274,6 +274,11 @@ class Flyer:
     target: float | None = None
     vz: float = 0.0
     log: list = field(default_factory=list)
+    climb_max: float = 5.0      # its rates under an advisory (the SITL's fixed wing; multirotor 2.5, 1.5)
+    sink_max: float = 5.0
+    vz_accel: float = 3.0       # m/s^2 (multirotor 2.5) and altitude loop gain /s (multirotor 1.0)
+    alt_gain: float = 0.4
+    takeoff: float | None = None   # climbing out to this altitude: deaf to advisories until there
 
 
 EXAMPLES = int(os.environ.get("MAVCOOP_FUZZ_EXAMPLES", "30"))
@@ -282,6 +287,23 @@ AVOID_RATE = 5.0     # m/s: ArduPlane TECS_CLMB_MAX and TECS_SINK_MAX defaults (
 # climb rate 0.4/s x the altitude error, within +-AVOID_RATE, changed at most 3 m/s^2;
 # an advisory reaches it LATENCY s after the cycle (the command over the wire, the next tick).
 ALT_GAIN, VZ_ACCEL, LATENCY = 0.4, 3.0, 0.2
+
+
+def vstep(f: Flyer, dt: float) -> None:
+    """One step of a flyer: toward its advisory's target at its advisory
+    rates, else its own climb or descent toward its planned altitude."""
+    if f.takeoff is not None and f.z >= f.takeoff - 0.5:
+        f.takeoff = None
+    if f.takeoff is not None:
+        want = min(f.climb_max, 0.5 * (f.takeoff - f.z) + 1.0)    # the SITL's NAV_TAKEOFF climb
+    elif f.target is not None:
+        want = f.alt_gain * (f.target - f.z)
+        want = max(-f.sink_max, min(f.climb_max, want))
+    else:
+        rate = max(f.vrate, 1.0)     # its own altitude loop, at the rate it climbs or descends
+        want = max(-rate, min(rate, f.alt_gain * (f.planned - f.z)))
+    f.vz += max(-f.vz_accel * dt, min(f.vz_accel * dt, want - f.vz))
+    f.x, f.y, f.z = f.x + f.vx * dt, f.y + f.vy * dt, f.z + f.vz * dt
 
 
 def fly(flyers: list[Flyer], seconds: float, settings: TcasSettings = S, dt: float = 0.1,
@@ -299,7 +321,8 @@ def fly(flyers: list[Flyer], seconds: float, settings: TcasSettings = S, dt: flo
     for step in range(int(seconds / dt)):
         now = step * dt
         if avoid and step % every == 0:
-            tracks = [Track(f.sysid, (f.x, f.y, f.z), (f.vx, f.vy, f.vz), 0.1, f.planned) for f in flyers]
+            tracks = [Track(f.sysid, (f.x, f.y, f.z), (f.vx, f.vy, f.vz), 0.1, f.planned, f.climb_max, f.sink_max,
+                            follows=f.takeoff is None) for f in flyers]
             d = tcas.step(now, tracks)
             decisions.append((d, [(p.upper, k[0] + k[1] - p.upper) for k, p in tcas.pairs.items()
                                   if p.threat is Threat.RA]))
@@ -311,10 +334,7 @@ def fly(flyers: list[Flyer], seconds: float, settings: TcasSettings = S, dt: flo
         while orders and orders[0][0] <= step:
             _, f, f.target = orders.pop(0)
         for f in flyers:
-            goal, rate = (f.target, AVOID_RATE) if f.target is not None else (f.planned, max(f.vrate, 1.0))
-            want = max(-rate, min(rate, ALT_GAIN * (goal - f.z) if f.target is not None else (goal - f.z) / dt))
-            f.vz += max(-VZ_ACCEL * dt, min(VZ_ACCEL * dt, want - f.vz))
-            f.x, f.y, f.z = f.x + f.vx * dt, f.y + f.vy * dt, f.z + f.vz * dt
+            vstep(f, dt)
         for i, a in enumerate(flyers):
             for b in flyers[i + 1:]:
                 if math.hypot(a.x - b.x, a.y - b.y) < settings.dmod and abs(a.z - b.z) < settings.alim:
@@ -448,12 +468,14 @@ def test_horizontal_miss_distance_filter_when_the_file_sets_one():
     assert set(Tcas(TcasSettings(hmd=20.0)).step(0.0, near).advisories) == {1, 2}
 
 
-def test_one_climbing_through_the_others_level_keeps_climbing_the_other_descends():
-    # 2 is 6 m below 1 but climbs at 5 m/s: at the closest approach (4 s) it is above
-    tr = [track(1, -60, 0, 44, vx=15), track(2, 60, 0, 38, vx=-15, vz=5.0, planned=100.0)]
+def test_a_climber_too_close_below_to_level_off_in_time_crosses_and_the_other_descends():
+    # 2 is 2 m below 1 and climbs at 5 m/s, 4 s from the closest approach:
+    # levelling off under 1 (which climbs) would leave about 12 m, keeping
+    # its climb while 1 descends about 31 m: TCAS II then takes the crossing sense
+    tr = [track(1, -60, 0, 44, vx=15), track(2, 60, 0, 42, vx=-15, vz=5.0, planned=100.0)]
     assert senses(Tcas(S).step(0.0, tr)) == {1: -1, 2: +1}
-    # level, the same 6 m below: the higher one climbs
-    tr[1] = track(2, 60, 0, 38, vx=-15)
+    # level, the same 2 m below: the higher one climbs
+    tr[1] = track(2, 60, 0, 42, vx=-15)
     assert senses(Tcas(S).step(0.0, tr)) == {1: +1, 2: -1}
 
 
@@ -480,3 +502,153 @@ def test_stacks_converging_at_once_keep_alim_as_the_encounter_script_flies_them(
     flyers = converging(n, 15.0, headings, dzs, miss)
     losses, decisions = fly(flyers, 90.0)
     check_properties(flyers, losses, decisions, two=True, stacks=n > 3)
+
+
+# -- one climbing or descending through the other's level -------------------------------
+# The built-in vehicles (sitl/physics, sitl/autopilot/nav.py): fixed wing 15 m/s,
+# climb and sink 5 m/s, 3 m/s^2, altitude loop 0.4/s; multirotor 10 m/s, up 2.5 m/s,
+# down 1.5 m/s, 2.5 m/s^2, loop 1.0/s.
+KINDS = {"fixedwing": dict(speed=15.0, climb_max=5.0, sink_max=5.0, vz_accel=3.0, alt_gain=0.4),
+         "multirotor": dict(speed=10.0, climb_max=2.5, sink_max=1.5, vz_accel=2.5, alt_gain=1.0)}
+
+
+def through(level_kind: str, mover_kind: str, angle: float, climbing: bool, late: float, miss: float,
+            level: float = 60.0, t_cpa: float = 30.0) -> tuple[Flyer, Flyer]:
+    """a flies level at `level`; b, on a track `angle` degrees from a's, climbs
+    (or descends) at its full rate through a's level, reaching it `late` s
+    after the two meet (miss m apart), toward a planned altitude 40 m beyond."""
+    ka, kb = KINDS[level_kind], KINDS[mover_kind]
+    rate = kb["climb_max"] if climbing else kb["sink_max"]
+    sign = 1.0 if climbing else -1.0
+    th = math.radians(angle)
+    va, vb = ka["speed"], kb["speed"]
+    a = Flyer(1, -va * t_cpa, 0.0, level, va, 0.0, planned=level,
+              **{k: v for k, v in ka.items() if k != "speed"})
+    bx, by = vb * math.cos(th), vb * math.sin(th)
+    b = Flyer(2, -bx * t_cpa - math.sin(th) * miss, -by * t_cpa + math.cos(th) * miss,
+              level - sign * rate * (t_cpa + late), bx, by, planned=level + sign * 40.0, vrate=rate,
+              vz=sign * rate, **{k: v for k, v in kb.items() if k != "speed"})
+    return a, b
+
+
+def separation_if(flyers: tuple[Flyer, Flyer], upper: int, seconds: float) -> float:
+    """The test's own prediction (not the core's): the least vertical
+    separation within DMOD if, from now, `upper` were sent far up and the
+    other far down, flown with fly()'s dynamics and latency."""
+    import copy
+    a, b = (copy.copy(f) for f in flyers)
+    least, dt = math.inf, 0.1
+    for k in range(int(seconds / dt)):
+        if k == round(LATENCY / dt):
+            for f in (a, b):
+                f.target = f.z + (500.0 if f.sysid == upper else -500.0)
+        for f in (a, b):
+            vstep(f, dt)
+        if math.hypot(a.x - b.x, a.y - b.y) < S.dmod:
+            up, low = (a, b) if a.sysid == upper else (b, a)
+            least = min(least, up.z - low.z)
+    return least
+
+
+@settings(max_examples=2 * EXAMPLES, deadline=None)
+# the straight-line projection's senses: a descender 1 s early told to keep descending, the
+# level one to climb over it: lost at 30 degrees; at 36 a crossing where not crossing kept 37 m
+@example(level_kind="fixedwing", mover_kind="fixedwing", angle=30.0, climbing=False, late=-1.0, miss=0.0)
+@example(level_kind="fixedwing", mover_kind="fixedwing", angle=36.0, climbing=False, late=-1.0, miss=0.0)
+@given(level_kind=st.sampled_from(sorted(KINDS)), mover_kind=st.sampled_from(sorted(KINDS)),
+       angle=st.floats(30, 180), climbing=st.booleans(), late=st.floats(-4, 4), miss=st.floats(0, 8))
+def test_climbing_or_descending_through_a_level_aircraft_keeps_alim_and_crosses_only_when_it_must(
+        level_kind, mover_kind, angle, climbing, late, miss):
+    a, b = through(level_kind, mover_kind, angle, climbing, late, miss)
+    if math.hypot(a.vx - b.vx, a.vy - b.vy) < 3.0:
+        return   # barely closing: no encounter in the time flown
+    if level_kind == mover_kind == "multirotor":
+        # Not resolvable in tau_ra: two multirotors (up 2.5, down 1.5 m/s,
+        # 2.5 m/s^2) make at most 1.25 + 2.5 x 3.8 + 0.45 + 1.5 x 4.2 = 17.3 m
+        # in 5 s after 0.2 s of latency, and less by the time a slow closure
+        # (the modified tau) is within DMOD; see the multirotor pair below.
+        return
+    # the first RA: who was higher then, and what the non-crossing sense would have given
+    probe = Tcas(S)
+    dt, start, picked = 0.1, None, None
+    pa, pb = (Flyer(**{k: getattr(f, k) for k in Flyer.__dataclass_fields__ if k != "log"}) for f in (a, b))
+    for step in range(int(60 / dt)):
+        if step % round(S.period / dt) == 0:
+            d = probe.step(step * dt, [Track(f.sysid, (f.x, f.y, f.z), (f.vx, f.vy, f.vz), 0.1, f.planned,
+                                             f.climb_max, f.sink_max) for f in (pa, pb)])
+            if d.new_ra:
+                start, picked = (copy_of(pa), copy_of(pb)), probe.pairs[(1, 2)].upper
+                break
+        for f in (pa, pb):
+            vstep(f, dt)
+    losses, decisions = fly([a, b], 90.0)
+    check_properties([a, b], losses, decisions, two=True)
+    if start is not None:
+        higher = 1 if start[0].z > start[1].z else 2
+        kept = separation_if(start, higher, 20.0)
+        if kept >= S.alim + MODEL_MARGIN:
+            assert picked == higher, f"crossing RA although not crossing keeps {kept:.1f} m"
+
+
+# m: the core predicts a response more cautiously (0.3 s, 2.5 m/s^2) than this
+# test flies it (0.2 s, 3 m/s^2) and at the closest approach, not over DMOD
+MODEL_MARGIN = 3.0
+
+
+def copy_of(f: Flyer) -> Flyer:
+    import copy
+    return copy.copy(f)
+
+
+def test_a_climber_well_below_levels_off_under_the_other_instead_of_crossing_it():
+    # 2 is 20 m below 1 and climbs at 5 m/s toward 100 m; the closest approach
+    # is about 4.9 s away. Keeping its climb puts it 5 m above 1 then (a
+    # straight-line projection says "cross"), but 1 climbing and 2 levelling
+    # off keeps them more than ALIM apart without crossing (TCAS II's choice).
+    tr = [track(1, -73.5, 0, 64, vx=15), track(2, 73.5, 0, 44, vx=-15, vz=5.0, planned=120.0)]
+    d = Tcas(S).step(0.0, tr)
+    assert senses(d) == {1: +1, 2: -1}
+    a, b = through("fixedwing", "fixedwing", 180.0, True, late=-1.0, miss=0.0, level=70.0)
+    losses, decisions = fly([a, b], 80.0)
+    check_properties([a, b], losses, decisions, two=True)
+    first = next(d for d, _ in decisions if d.new_ra)
+    assert senses(first) == {1: +1, 2: -1}
+
+
+def climb_out(level: float, angle: float, late: float, miss: float, gap: float,
+              takeoff: float = 40.0) -> list[Flyer]:
+    """scripts/tcas_encounters' "climbing through" as the SITL flies it: a
+    climbs out (NAV_TAKEOFF to `takeoff`, deaf to advisories) and levels at
+    `level`; b, launched `gap` s later on a track `angle` degrees off, climbs
+    out the same way on its way to 100 m and passes a's level `late` s after
+    the two meet (miss m apart)."""
+    def alone(planned: float) -> list[float]:
+        f = Flyer(0, 0, 0, 0.5, 0, 0, planned=planned, vrate=5.0, takeoff=takeoff)
+        zs = []
+        for _ in range(600):
+            vstep(f, 0.1)
+            zs.append(f.z)
+        return zs
+    za, zb = alone(level), alone(100.0)
+    t_level = 0.1 * next(k for k in range(len(za)) if all(abs(z - level) < 1.0 for z in za[k:]))
+    t_pass = gap + 0.1 * next(k for k, z in enumerate(zb) if z >= level)
+    cpa = t_pass + late
+    assume(cpa >= t_level + 0.5)     # a is level when they meet (the generator's rule)
+    th = math.radians(angle)
+    a = Flyer(1, -15.0 * cpa, 0.0, 0.5, 15.0, 0.0, planned=level, vrate=5.0, takeoff=takeoff)
+    bx, by = 15.0 * math.cos(th), 15.0 * math.sin(th)
+    b = Flyer(2, -bx * (cpa - gap) - math.sin(th) * miss, -by * (cpa - gap) + math.cos(th) * miss, 0.5,
+              bx, by, planned=100.0, vrate=5.0, takeoff=takeoff)
+    return [a, b]
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(level=st.floats(42, 46), angle=st.floats(90, 180), late=st.floats(-1.5, 1.5), miss=st.floats(0, 5),
+       gap=st.floats(4.3, 6.0))
+def test_climbing_out_through_the_level_of_one_just_levelled_keeps_alim(level, angle, late, miss, gap):
+    a, b = climb_out(level, angle, late, miss, gap)
+    # b launched gap s after a: fly a alone, then both
+    pre = fly([a], gap)
+    assert pre[0] == []
+    losses, decisions = fly([a, b], 60.0)
+    check_properties([a, b], losses, decisions, two=True)

@@ -26,7 +26,7 @@ from ..link.command_client import CommandOutcome, CommandResult, CommandTransact
 from ..link.hub import Hub
 from ..link.telemetry import FleetTelemetry, VehicleState
 from ..link.wire import MAV
-from ..mission.model import AircraftStatus, TcasSettings
+from ..mission.model import AircraftStatus, AircraftType, TcasSettings
 from ..profiles import Here
 from ..tcas import Tcas, TcasDecision, Threat, Track, closest_approach
 from .state import Aircraft
@@ -38,6 +38,9 @@ COLLISION_PERIOD = 1.0      # mission s between repeated COLLISION reports of on
 MAX_TRAFFIC = 25            # nearest others relayed to each aircraft (AP_ADSB keeps a short list)
 RELAY_RANGE = 2000.0        # m: farther traffic is not relayed (a fleet over a wide area stays O(N))
 TRAFFIC_MAX_AGE = 3.0       # s: an older position is not relayed
+# m/s climb and sink under an advisory, by type: ArduPlane's TECS_CLMB_MAX/TECS_SINK_MAX
+# and ArduCopter's WPNAV_SPEED_UP/WPNAV_SPEED_DN defaults (the built-in vehicles' too)
+ADVISORY_RATES = {AircraftType.FIXED_WING: (5.0, 5.0), AircraftType.MULTIROTOR: (2.5, 1.5)}
 ADSB_FLAGS = (MAV.ADSB_FLAGS_VALID_COORDS | MAV.ADSB_FLAGS_VALID_ALTITUDE | MAV.ADSB_FLAGS_VALID_HEADING
               | MAV.ADSB_FLAGS_VALID_VELOCITY | MAV.ADSB_FLAGS_VALID_CALLSIGN
               | MAV.ADSB_FLAGS_VERTICAL_VELOCITY_VALID)
@@ -153,8 +156,10 @@ class Avoidance:
             v = self.telemetry.get(ac.spec.sysid)
             if not ac.launched or not v.has_position or not v.airborne:
                 continue
+            climb, sink = ADVISORY_RATES.get(ac.spec.type, (5.0, 5.0))
             tracks[ac.spec.sysid] = Track(ac.spec.sysid, (v.x, v.y, v.alt), (v.vx, v.vy, v.vz),
-                                          now - v.position_time, ac.planned_altitude)
+                                          now - v.position_time, ac.planned_altitude, climb, sink,
+                                          follows=v.landed_state != MAV.MAV_LANDED_STATE_TAKEOFF)
         decision = self.tcas.step(now, list(tracks.values()))
         self._log(now, decision, fleet)
         self._command(now, decision, fleet)
