@@ -280,8 +280,9 @@ class Tcas:
         # New conflicts, most urgent first, are oriented: the higher goes up.
         # (the clearest altitude differences first, so that near ties fit the stack they make)
         down = _downward(keep)
+        stacked = self._order_threes(new, keep)
         for tau, (a, b) in sorted(new, key=lambda n: (-abs(alt[n[1][0]] - alt[n[1][1]]), n)):
-            up = self._upper(a, b, alt, vz, tau, keep, planned, down)
+            up = stacked[(a, b)] if (a, b) in stacked else self._upper(a, b, alt, vz, tau, keep, planned, down)
             keep[(a, b)] = _Pair(Threat.RA, upper=up, tau=tau)
             down.setdefault(up, []).append(a + b - up)
         out.new_ra += [(a, b, tau) for tau, (a, b) in sorted(new)]
@@ -379,6 +380,55 @@ class Tcas:
         if sb > 0 or sa < 0:
             return b
         return max(a, b)
+
+    def _order_threes(self, new: list[tuple[float, tuple[int, int]]],
+                      pairs: dict[tuple[int, int], _Pair]) -> dict[tuple[int, int], int]:
+        """Orientation of three aircraft that come into resolution together
+        (all three pairs new, none already resolving anything): the middle
+        of the stack holds and its two partners each make ALIM from it
+        alone, so the middle should not be one of the pair that meets first
+        (a late joiner between two that meet sooner holds, and they part
+        around it). Each order of the three is flown forward to each pair's
+        closest approach (`_response`; the middle holds); the order by
+        altitude is kept unless another gives a least separation clearly
+        (CO_ALTITUDE) larger."""
+        taus = {key: tau for tau, key in new}
+        busy = {x for key, pr in pairs.items() if pr.threat is Threat.RA for x in key}
+        mates: dict[int, set[int]] = {}
+        for key in taus:
+            mates.setdefault(key[0], set()).add(key[1])
+            mates.setdefault(key[1], set()).add(key[0])
+        out: dict[tuple[int, int], int] = {}
+        for a in sorted(mates):
+            for b in sorted(mates[a]):
+                for c in sorted(mates[a] & mates[b]):
+                    trio = (a, b, c)
+                    if not a < b < c or len(mates[a] | mates[b] | mates[c]) > 3 or busy & set(trio) \
+                            or self._bound & set(trio):
+                        continue
+
+                    def least(order: tuple[int, int, int]) -> float:
+                        top, mid, bot = order
+                        worst = HUGE
+                        for up, low in ((top, mid), (mid, bot), (top, bot)):
+                            t = min(max(taus[(min(up, low), max(up, low))], 0.0), self.s.tau_ta)
+
+                            def at(x: int) -> float:
+                                if x == mid:
+                                    return self._alt[x]
+                                return _response(self._alt[x], self._vz[x], +1 if x == top else -1, t,
+                                                 *self._rates[x])
+                            worst = min(worst, at(up) - at(low))
+                        return worst
+
+                    by_alt = tuple(sorted(trio, key=lambda x: (self._alt[x], x), reverse=True))
+                    orders = [(t, m, b_) for t in trio for m in trio for b_ in trio if len({t, m, b_}) == 3]
+                    best = max(orders, key=least)
+                    order = best if least(best) > least(by_alt) + CO_ALTITUDE else by_alt
+                    top, mid, bot = order
+                    for up, low in ((top, mid), (mid, bot), (top, bot)):
+                        out[(min(up, low), max(up, low))] = up
+        return out
 
     def _own_path(self, x: int, ahead: float) -> float:
         """Where x will be `ahead` s from now on its own path: its vertical
@@ -545,8 +595,9 @@ class Tcas:
                         # climbing out, deaf to its advisory: anywhere from here
                         # to its own path's altitude when they meet
                         tau = self.pairs[(min(x, j), max(x, j))].tau
+                        # (and the third: we make all of the separation alone)
                         ends = (alt[j], self._own_path(j, min(max(tau, 0.0), s.tau_ta)))
-                        return max(ends) if sense > 0 else min(ends)
+                        return (max(ends) if sense > 0 else min(ends)) + sense * s.alim * BEYOND
                     return alt.get(j)
 
                 if sense > 0:

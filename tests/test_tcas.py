@@ -652,3 +652,20 @@ def test_climbing_out_through_the_level_of_one_just_levelled_keeps_alim(level, a
     assert pre[0] == []
     losses, decisions = fly([a, b], 60.0)
     check_properties([a, b], losses, decisions, two=True)
+
+
+def test_a_late_joiner_holds_between_two_that_meet_sooner_and_they_part_around_it():
+    # 1 and 3 (19 and 18.3 m/s) meet 4.6 s after the first RA, 0.2 m apart in
+    # altitude; 2 (10.6 m/s, 2 m below both) joins them 5 s later. Stacked by
+    # altitude, 2 went under and 3 held in the middle, leaving 1 alone to make
+    # ALIM from 3 in 4.6 s (lost at 14 m); 2 holds now, 1 and 3 part around it.
+    flyers = []
+    for k, (alt, sp) in enumerate(zip([74.93, 72.97, 75.13], [19.03, 10.58, 18.34])):
+        th = math.radians(97.32 + 120 * k)
+        t = 301.6 / sp
+        flyers.append(Flyer(k + 1, -math.cos(th) * sp * t, -math.sin(th) * sp * t, alt,
+                            math.cos(th) * sp, math.sin(th) * sp, planned=alt))
+    losses, decisions = fly(flyers, 100.0)
+    check_properties(flyers, losses, decisions, two=True)
+    first = next(d for d, _ in decisions if d.new_ra)
+    assert senses(first)[2] == 0 and {senses(first)[1], senses(first)[3]} == {-1, +1}
