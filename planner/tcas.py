@@ -390,8 +390,9 @@ class Tcas:
         (a late joiner between two that meet sooner holds, and they part
         around it). Each order of the three is flown forward to each pair's
         closest approach (`_response`; the middle holds); the order by
-        altitude is kept unless another gives a least separation clearly
-        (CO_ALTITUDE) larger."""
+        altitude (no one crosses another's level) is kept when it gives ALIM
+        and a third to every pair, or unless another gives a least separation clearly
+        (CO_ALTITUDE) larger, as `_upper` does for a pair."""
         taus = {key: tau for tau, key in new}
         busy = {x for key, pr in pairs.items() if pr.threat is Threat.RA for x in key}
         mates: dict[int, set[int]] = {}
@@ -424,7 +425,11 @@ class Tcas:
                     by_alt = tuple(sorted(trio, key=lambda x: (self._alt[x], x), reverse=True))
                     orders = [(t, m, b_) for t in trio for m in trio for b_ in trio if len({t, m, b_}) == 3]
                     best = max(orders, key=least)
-                    order = best if least(best) > least(by_alt) + CO_ALTITUDE else by_alt
+                    keep = least(by_alt)
+                    # (ALIM and the third: a partner of the one that holds makes its
+                    # separation alone, and its altitude loop slows at the end of the step)
+                    enough = self.s.alim * (1 + BEYOND)
+                    order = by_alt if keep >= enough or least(best) <= keep + CO_ALTITUDE else best
                     top, mid, bot = order
                     for up, low in ((top, mid), (mid, bot), (top, bot)):
                         out[(min(up, low), max(up, low))] = up
@@ -513,6 +518,12 @@ class Tcas:
             up, down = g.depth(x, g.above), g.depth(x, g.below)
             if up + down <= 2:
                 senses[x] = +1 if up == 0 else -1 if down == 0 else 0
+            elif up and down and (man := self.manoeuvres.get(x)) is not None and man.sense == 0:
+                # the middle of a stack that another joins keeps holding: its
+                # partners are already moving away from it, and setting off
+                # now would close on the one it was holding for; the newcomer
+                # takes the free side beyond the end it joins
+                senses[x] = 0
             else:
                 senses[x] = (down > up) - (down < up)
         margin = s.alim / 3

@@ -669,3 +669,20 @@ def test_a_late_joiner_holds_between_two_that_meet_sooner_and_they_part_around_i
     check_properties(flyers, losses, decisions, two=True)
     first = next(d for d, _ in decisions if d.new_ra)
     assert senses(first)[2] == 0 and {senses(first)[1], senses(first)[3]} == {-1, +1}
+
+
+def test_the_middle_of_a_stack_keeps_holding_when_a_fourth_joins_below():
+    # 3 (19.5 m/s) meets 1 first, 2.9 m above it; 2 below them: 1 holds in
+    # the middle. Half a second later 4 joins, the lowest: splitting the four
+    # into an upper half that climbs would send 1 up after 3 (14 m at the
+    # closest approach); 1 holds and 4 goes beyond 2, on the free side.
+    flyers = []
+    for k, (alt, sp) in enumerate(zip([85.16, 80.32, 88.04, 79.31], [12.16, 12.63, 19.47, 12.05])):
+        th = math.radians(0.54 + 90 * k)
+        t = 259.73 / sp
+        flyers.append(Flyer(k + 1, -math.cos(th) * sp * t, -math.sin(th) * sp * t, alt,
+                            math.cos(th) * sp, math.sin(th) * sp, planned=alt))
+    losses, decisions = fly(flyers, 100.0)
+    check_properties(flyers, losses, decisions, two=True, stacks=True)
+    assert all(senses(d)[1] == 0 for d, _ in decisions if {1, 3, 4} <= set(senses(d)))
+    assert any({1, 3, 4} <= set(senses(d)) for d, _ in decisions)
