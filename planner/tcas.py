@@ -8,10 +8,19 @@ screened at once with numpy (a k-d tree first for large fleets). Thresholds
 follow Paparazzi's module (TAU_TA 10 s, TAU_RA 5 s, DMOD 10 m, ALIM 15 m),
 the range test uses TCAS II's modified tau: see ../shared/reference/tcas.md.
 
-Senses. Every pair in resolution is oriented: one member is the *upper*
-(the one already higher; at equal altitude the higher sysid, so the lower
-sysid descends as in Paparazzi). An aircraft with nobody in conflict above
-it climbs, one with nobody below it descends, one with conflicts on both
+Senses. Every pair in resolution is oriented: one member is the *upper*.
+As TCAS II chooses a sense, each orientation is flown forward to the
+closest approach with both answering (a delay, then acceleration to their
+climb or sink rate, from the vertical speeds they report); the one already
+higher goes up (non-crossing) when that gives ALIM or more than crossing,
+otherwise they cross (a climber too close below to level off keeps its
+climb); at equal altitude the orientation that gives more, then the higher
+sysid goes up (the lower descends, as in Paparazzi). One in its takeoff
+climb (MAV_LANDED_STATE_TAKEOFF) cannot follow an advisory (ArduPlane's
+NAV_TAKEOFF climbs to its altitude): it is not called non-compliant, the
+worse end of its path (staying, or keeping its climb) is assumed, and a pair
+with one such member is resolved at 2 x tau_ra. An aircraft with nobody in
+conflict above it climbs, one with nobody below it descends, one with conflicts on both
 sides holds its altitude. So within one cycle each aircraft has one sense
 for all its conflicts, the upper of every pair moves up relative to the
 lower (never both climbing, never both descending), and an orientation,
@@ -27,7 +36,11 @@ Targets aim a third of ALIM past a partner that holds or goes the same way
 (an altitude loop closes the last metres of a step slowly), are
 worked out again when the stack around an aircraft changes (and may then
 weaken, never turning back past where it is), and the orientation of a new
-pair follows the chains already there, so a stack has no cycle.
+pair follows the chains already there, so a stack has no cycle. Three that
+come into resolution together are ordered so that the one they meet last
+holds in the middle when the order by altitude would leave a pair that
+meets sooner short of ALIM and a third; the middle of a stack that a fourth
+joins keeps holding (the newcomer takes the free side).
 
 End. A pair clears after `clear_cycles` checks of it opening while not
 inside (within DMOD and 2 x ALIM vertically, Paparazzi's test), or of ALIM
@@ -145,6 +158,7 @@ class Tcas:
         self._reversing: set[int] = set()   # members of pairs reversed this cycle
         self._rates: dict[int, tuple[float, float]] = {}   # sysid -> (climb, sink) m/s this cycle
         self._bound: set[int] = set()       # sysids that cannot follow an advisory this cycle (takeoff)
+        self._anchored: set[int] = set()    # holders kept holding when a stack grew late (_holds_for_sooner)
         self._alt: dict[int, float] = {}
         self._vz: dict[int, float] = {}
         self._planned: dict[int, float] = {}
@@ -518,12 +532,13 @@ class Tcas:
             up, down = g.depth(x, g.above), g.depth(x, g.below)
             if up + down <= 2:
                 senses[x] = +1 if up == 0 else -1 if down == 0 else 0
-            elif up and down and (man := self.manoeuvres.get(x)) is not None and man.sense == 0:
-                # the middle of a stack that another joins keeps holding: its
-                # partners are already moving away from it, and setting off
-                # now would close on the one it was holding for; the newcomer
+            elif up and down and (x in self._anchored or self._holds_for_sooner(x)):
+                # the middle of a stack that another joins late keeps holding:
+                # its partners are already moving away from it, and setting
+                # off now would close on one it meets sooner; the newcomer
                 # takes the free side beyond the end it joins
                 senses[x] = 0
+                self._anchored.add(x)
             else:
                 senses[x] = (down > up) - (down < up)
         margin = s.alim / 3
@@ -564,6 +579,22 @@ class Tcas:
             else:
                 out.no_room.append((min(upper, lower), max(upper, lower)))
         return senses, g
+
+    def _holds_for_sooner(self, x: int) -> bool:
+        """Whether x holds in the middle of its stack and its new partners
+        meet it at least tau_ra / 2 later than the ones it holds for (a late
+        joiner, not one more of a stack converging at once)."""
+        man = self.manoeuvres.get(x)
+        if man is None or man.sense != 0:
+            return False
+        old, new = HUGE, HUGE
+        for key, pr in self.pairs.items():
+            if pr.threat is Threat.RA and x in key:
+                if key[0] + key[1] - x in man.intruders:
+                    old = min(old, pr.tau)
+                else:
+                    new = min(new, pr.tau)
+        return new < HUGE and new - old >= self.s.tau_ra / 2
 
     def _advise(self, senses: dict[int, int], g: "_Graph", alt: dict[int, float],
                 planned: dict[int, float], out: TcasDecision) -> None:
@@ -653,6 +684,7 @@ class Tcas:
             out.advisories[x] = ResolutionAdvisory(x, man.sense, man.target, urgent, tau)
         self._part_at_band_edge(g, senses, alt, manoeuvres, out)
         self.manoeuvres = manoeuvres
+        self._anchored &= {x for x, m in manoeuvres.items() if m.sense == 0}
 
     def _part_at_band_edge(self, g: "_Graph", senses: dict[int, int], alt: dict[int, float],
                            manoeuvres: dict[int, _Manoeuvre], out: TcasDecision) -> None:

@@ -432,7 +432,8 @@ def test_converging_fleets_keep_complementary_senses_and_return(n, radius, alts,
     # encounter script's classes); here the aircraft arrive seconds apart, and
     # one that joins a stack late can leave its partners more to climb than
     # the time left allows (the fuzzer found n=4, radius 200, speeds 10, 10,
-    # 11, 14: 14.4 m), so only the senses and the return are asserted.
+    # 11, 14: 14.4 m; since the stack ordering about 1 in 300 random draws), so
+    # only the senses and the return are asserted.
     check_properties(flyers, losses, decisions, two=False, stacks=n > 3)
 
 
