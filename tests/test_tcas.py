@@ -7,6 +7,7 @@ separation, never both climbing or both descending, no reversal, one
 resolution per encounter, back to the planned altitude afterwards."""
 from __future__ import annotations
 
+import copy
 import math
 import os
 from dataclasses import dataclass, field
@@ -536,8 +537,7 @@ def separation_if(flyers: tuple[Flyer, Flyer], upper: int, seconds: float) -> fl
     """The test's own prediction (not the core's): the least vertical
     separation within DMOD if, from now, `upper` were sent far up and the
     other far down, flown with fly()'s dynamics and latency."""
-    import copy
-    a, b = (copy.copy(f) for f in flyers)
+    a, b = (copy_of(f) for f in flyers)
     least, dt = math.inf, 0.1
     for k in range(int(seconds / dt)):
         if k == round(LATENCY / dt):
@@ -572,7 +572,7 @@ def test_climbing_or_descending_through_a_level_aircraft_keeps_alim_and_crosses_
     # the first RA: who was higher then, and what the non-crossing sense would have given
     probe = Tcas(S)
     dt, start, picked = 0.1, None, None
-    pa, pb = (Flyer(**{k: getattr(f, k) for k in Flyer.__dataclass_fields__ if k != "log"}) for f in (a, b))
+    pa, pb = copy_of(a), copy_of(b)
     for step in range(int(60 / dt)):
         if step % round(S.period / dt) == 0:
             d = probe.step(step * dt, [Track(f.sysid, (f.x, f.y, f.z), (f.vx, f.vy, f.vz), 0.1, f.planned,
@@ -597,7 +597,6 @@ MODEL_MARGIN = 3.0
 
 
 def copy_of(f: Flyer) -> Flyer:
-    import copy
     return copy.copy(f)
 
 
