@@ -131,18 +131,22 @@ class Hub:
         self.transports.append(transport)
         if self._ticker is None:
             loop = asyncio.get_running_loop()
-            self._ticker = loop.create_task(self._tick_loop())
-            self._beater = loop.create_task(self._heartbeat_loop())
+            self._ticker = loop.create_task(self._tick_loop(), name="Hub._tick_loop")
+            self._beater = loop.create_task(self._heartbeat_loop(), name="Hub._heartbeat_loop")
         return transport
+
+    @property
+    def loops(self) -> tuple[asyncio.Task, ...]:
+        """The hub's own background tasks (resends and timeouts, heartbeats),
+        for a caller that must notice when one dies."""
+        return tuple(t for t in (self._ticker, self._beater) if t is not None)
 
     async def close(self) -> None:
         for task in (self._ticker, self._beater):
             if task is not None:
                 task.cancel()
-                try:
-                    await task
-                except asyncio.CancelledError:
-                    pass
+        # a loop that died of an exception was reported by whoever watched it
+        await asyncio.gather(*self.loops, return_exceptions=True)
         self._ticker = self._beater = None
         for t in self.transports:
             t.close()

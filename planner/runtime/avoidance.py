@@ -29,6 +29,7 @@ from ..link.wire import MAV
 from ..mission.model import AircraftStatus, TcasSettings
 from ..profiles import Here
 from ..tcas import Tcas, TcasDecision, Threat, Track, closest_approach
+from .crashes import watch
 from .state import Aircraft
 from .timeline import Timeline
 
@@ -110,6 +111,7 @@ class Avoidance:
         self._next_relay = 0.0
         self._stale: set[int] = set()
         self._tasks: set[asyncio.Task] = set()
+        self._crash: BaseException | None = None   # a command task that raised
         telemetry.listeners.append(self._on_message)
 
     def _on_message(self, v: VehicleState, msg) -> None:
@@ -134,15 +136,20 @@ class Avoidance:
                 now = self.clock.now()
                 if now - next_t > period:
                     next_t += period * math.floor((now - next_t) / period)
+                if self._crash is not None:
+                    raise self._crash     # run()'s own task fails: the controller ends the run
                 self.cycle(now)
         finally:
             for t in list(self._tasks):
                 t.cancel()
 
     def _spawn(self, coro) -> None:
-        task = asyncio.get_running_loop().create_task(coro)
+        task = watch(asyncio.get_running_loop().create_task(coro, name=coro.__qualname__), self._crashed)
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
+
+    def _crashed(self, name: str, exc: BaseException) -> None:
+        self._crash = self._crash or exc
 
     # -- one cycle -----------------------------------------------------------------
     def cycle(self, now: float) -> TcasDecision:

@@ -26,6 +26,7 @@ from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, 
 from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, route_timing
 from .avoidance import AdvisoryRecord, Avoidance
+from .crashes import describe, watch
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock, PhaseSample
 from .state import Aircraft, RunState, Task
@@ -116,6 +117,7 @@ class MissionController:
         self._started_at: dict[str, float] = {}   # aircraft -> when its task mission started
         self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
         self.finished_reason = ""
+        self._crash: tuple[str, BaseException] | None = None   # the first background task that raised
 
     # -- helpers -------------------------------------------------------------
     @property
@@ -133,10 +135,18 @@ class MissionController:
         return self.telemetry.get(ac.spec.sysid)
 
     def _spawn(self, coro) -> asyncio.Task:
-        task = asyncio.get_running_loop().create_task(coro)
+        task = watch(asyncio.get_running_loop().create_task(coro, name=coro.__qualname__), self._crashed)
         self._background.add(task)
         task.add_done_callback(self._background.discard)
         return task
+
+    def _crashed(self, name: str, exc: BaseException) -> None:
+        """A background task raised: a bug, and what it was doing will
+        never happen. End the run now (run() raises RunError) rather than
+        wait for the --max-duration."""
+        if self._crash is None:
+            self._crash = (name, exc)
+            self.stop(describe(name, exc))
 
     async def command(self, txn: CommandTransaction) -> CommandOutcome:
         outcome: CommandOutcome = await self.hub.run(txn)
@@ -167,6 +177,8 @@ class MissionController:
         await self._wait_for_fleet()
         tcas_task = self._spawn(self.avoidance.run()) if self.avoidance is not None else None
         self._spawn(self._initialise())
+        for loop_task in self.hub.loops:
+            watch(loop_task, self._crashed)
         try:
             await self._control_loop()
             if self._stop.is_set():
@@ -177,6 +189,8 @@ class MissionController:
             for t in list(self._background):
                 t.cancel()
             await asyncio.gather(*self._background, return_exceptions=True)
+        if self._crash is not None:
+            raise RunError(describe(*self._crash)) from self._crash[1]
 
     async def _wait_for_fleet(self) -> None:
         start = self.now()
@@ -368,13 +382,14 @@ class MissionController:
         by the run's deadline (100 aircraft's uploads on a loaded machine
         took minutes): past it the loop gives up and run() cancels what is
         left in flight; a vehicle whose upload is cut off keeps its previous
-        mission, as the mission protocol has it. Its errors are the loop's."""
-        task = asyncio.get_running_loop().create_task(coro)
+        mission, as the mission protocol has it. An exception in it ends the
+        run (_crashed)."""
+        task = watch(asyncio.get_running_loop().create_task(coro, name=coro.__qualname__), self._crashed)
         left = t_end - self.now()
         timeout = self.clock.to_wall(max(0.0, left)) + 0.01 if math.isfinite(left) else None
         done, _ = await asyncio.wait({task}, timeout=timeout)
         if task in done:
-            task.result()
+            return     # a failure ends the run through _crashed
         else:
             self._background.add(task)     # cancelled by run() as the loop ends
             task.add_done_callback(self._background.discard)
