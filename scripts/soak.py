@@ -48,6 +48,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
 from bench_sitl import machine, rss_kb  # noqa: E402
+from soak_ports import blocks_available, take_port  # noqa: E402
 from planner.link.mission_client import mission_crc  # noqa: E402
 from planner.link.wire import MissionItem  # noqa: E402
 from planner.mission.xmlio import load_mission  # noqa: E402
@@ -435,12 +436,6 @@ def memory_growth_kb(samples: list[int]) -> int:
 
 
 # ------------------------------------------------------------ one run
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _start(args: list[str], log: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(ROOT))
     return subprocess.Popen([sys.executable, *args], cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
@@ -471,7 +466,7 @@ def _run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
     mission_file.write_text(sc.xml)
     mission = load_mission(mission_file)
     violations: list[str] = []
-    planner_port = _free_port()
+    planner_port = take_port()
     rb = Readback()
     procs: list[subprocess.Popen] = []
     rss: dict[str, list[int]] = {"planner": [], "sitl": []}
@@ -483,7 +478,7 @@ def _run_scenario(sc: Scenario, speedup: float, workdir: Path) -> dict:
     try:
         gcs = planner_port
         if sc.loss:
-            gcs = _free_port()
+            gcs = take_port()
             procs.append(_start(["-m", "tests.lossproxy", "--listen", f"127.0.0.1:{gcs}",
                                  "--target", f"127.0.0.1:{planner_port}", "--drop", str(sc.loss),
                                  "--dup", f"{sc.loss / 3:.3f}", "--reorder", f"{sc.loss / 3:.3f}",
@@ -638,6 +633,8 @@ def main(argv: list[str] | None = None) -> int:
     ns = ap.parse_args(argv)
     if ns.scenarios < 1 or ns.jobs < 1 or not 1 <= ns.speedup <= 100:
         ap.error("--scenarios and --jobs must be >= 1, --speedup within 1..100")
+    if ns.jobs > blocks_available():
+        ap.error(f"--jobs {ns.jobs}: ports for only {blocks_available()} below the kernel's ephemeral range")
     host = machine()
     t0 = time.monotonic()
     own_rss = [rss_kb(os.getpid())]
