@@ -67,3 +67,63 @@ def test_the_planner_ignores_replies_addressed_to_another_gcs():
         assert cmd.done and cmd.outcome.ok and upload.requested == {0} and len(link.sent) == 1
     finally:
         loop.close()
+
+
+def test_a_second_sender_of_a_live_vehicles_sysid_is_ignored():
+    """Two senders claiming sysid 1 (another fleet's vehicle on a port the
+    kernel handed out twice, a misconfigured vehicle): the one heard first
+    keeps the route while it is live, the other's frames (telemetry,
+    mission requests) reach neither the transactions nor the tlog. Before,
+    the route followed the latest heartbeat and an upload's items went
+    half to each (soak seed 100055). A vehicle that really moved takes the
+    route over once its old address has been silent for ROUTE_HOLD."""
+    from planner.link.hub import ROUTE_HOLD
+
+    class Clock:
+        t = 0.0
+
+        def now(self) -> float:
+            return self.t
+
+    loop = asyncio.new_event_loop()
+    try:
+        clock = Clock()
+        hub = Hub(MissionClock(1.0))
+        hub.clock = clock
+
+        class Addressed(RecordingTransport):
+            def send(self, data, address):
+                super().send(data, address)
+                self.to.append(address)
+        link = Addressed()
+        link.to = []
+        real, impostor = ("127.0.0.1", 40001), ("127.0.0.1", 40002)
+        upload = MissionUpload(1, 1, [MissionItem(16), MissionItem(16)])
+        hub._track(upload, loop.create_future())
+        upload.start(0.0)
+        seen = []
+        hub.subscribe(seen.append)
+
+        def says(msg, address, compid=1):
+            hub._on_datagram(link, pack(msg, (1, compid)), address)
+
+        beat = mav.MAVLink_heartbeat_message(1, 3, 0, 0, 3, 3)
+        says(beat, real)
+        for t in (0.5, 1.0, 1.5, 2.0):
+            clock.t = t
+            says(beat, impostor)
+            says(mav.MAVLink_mission_request_int_message(255, 190, 0, 0), impostor)
+            says(mav.MAVLink_param_value_message(b"X", 1, 9, 1, 0), impostor, compid=191)
+        assert hub.routes[1].address == real
+        assert upload.requested == set() and link.sent == []
+        assert [m.get_type() for m in seen] == ["HEARTBEAT"] and hub.sysid_conflicts == 12
+        says(mav.MAVLink_mission_request_int_message(255, 190, 0, 0), real)     # still obeyed
+        assert upload.requested == {0} and link.to == [real]
+        clock.t += ROUTE_HOLD + 0.1          # the first one silent since: it has moved
+        says(beat, impostor)
+        assert hub.routes[1].address == impostor
+        clock.t += 0.5
+        says(mav.MAVLink_mission_request_int_message(255, 190, 1, 0), real)     # the old address now
+        assert upload.requested == {0}
+    finally:
+        loop.close()

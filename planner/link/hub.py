@@ -32,6 +32,10 @@ HEARTBEAT_PERIOD = 1.0
 # mission-time timeout of 1 s is only 50 ms, less than a loaded machine can
 # promise. At 1x every protocol timeout is far longer than this.
 MIN_RESEND_WALL = 0.15
+# Mission s a vehicle's route must have been silent before another address
+# may take its sysid over (three missed heartbeats); until then the other
+# sender's frames are ignored (Hub._learn_route).
+ROUTE_HOLD = 3.0
 
 
 class Transaction(Protocol):
@@ -124,6 +128,8 @@ class Hub:
         self.bad_packets = 0
         self.unauthenticated = 0   # frames dropped by signing (unsigned, wrong key, replayed)
         self.not_for_us = 0   # addressed to another system or component: ignored
+        self.sysid_conflicts = 0   # frames from a second sender of a live vehicle's sysid: ignored
+        self._impostors: set[tuple[int, int, Address | None]] = set()   # (sysid, transport, address)
 
     # -- links -------------------------------------------------------------
     async def connect(self, url: str) -> Transport:
@@ -216,18 +222,13 @@ class Hub:
             if self.signing is not None and not self.signing.accept(msg):
                 self.unauthenticated += 1   # before routes, tlog and subscribers: as if never heard
                 continue
+            src = msg.get_srcSystem()
+            if not self._learn_route(msg, src, transport, address, now):
+                self.sysid_conflicts += 1   # before tlog and subscribers: as if never heard
+                continue
             self.received += 1
             if self.tlog is not None:
                 self.tlog.write(msg.get_msgbuf())
-            src = msg.get_srcSystem()
-            if msg.get_srcComponent() == AUTOPILOT_COMPID and 0 < src < 255:
-                route = self.routes.get(src)
-                if route is None or route.transport is not transport or route.address != address:
-                    if route is not None:
-                        log.info("sysid %d moved to %s %s", src, transport.name, address)
-                    self.routes[src] = Route(transport, address, now)
-                else:
-                    route.last_heard = now
             for tap in self._taps:
                 tap(msg)     # every vehicle frame, whoever it is for (--forward)
             if not self._for_us(msg):
@@ -243,6 +244,36 @@ class Hub:
                 callback(msg)
         if finished:
             self._reap()
+
+    def _learn_route(self, msg, src: int, transport: Transport, address: Address | None,
+                     now: float) -> bool:
+        """Learn or keep `src`'s route from its autopilot's frames; False
+        for a frame claiming a sysid whose vehicle is live at another
+        address. Two senders with one sysid (a second fleet's vehicle on a
+        reused port, a misconfigured vehicle) would otherwise pull the route
+        to and fro, and an upload's items would go half to each. The route
+        moves only once its old address has been silent for ROUTE_HOLD s
+        (a vehicle that really moved: a new link, a restarted router)."""
+        key = (src, id(transport), address)
+        if msg.get_srcComponent() != AUTOPILOT_COMPID or not 0 < src < 255:
+            return key not in self._impostors
+        route = self.routes.get(src)
+        if route is not None and route.transport is transport and route.address == address:
+            route.last_heard = now
+            return True
+        if route is not None and now - route.last_heard < ROUTE_HOLD:
+            if key not in self._impostors:
+                log.warning("sysid %d also heard from %s %s while live at %s %s: ignored",
+                            src, transport.name, address, route.transport.name, route.address)
+                self._impostors.add(key)
+            return False
+        if route is not None:
+            log.info("sysid %d moved to %s %s", src, transport.name, address)
+        self._impostors.discard(key)
+        self._impostors = {k for k in self._impostors if k[0] != src} | (
+            {(src, id(route.transport), route.address)} if route is not None else set())
+        self.routes[src] = Route(transport, address, now)
+        return True
 
     def _for_us(self, msg) -> bool:
         """Broadcast (target 0) or addressed to this GCS; messages without a
