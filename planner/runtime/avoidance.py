@@ -221,6 +221,9 @@ class Avoidance:
             if ac.status is AircraftStatus.DEAD and ac.landing:
                 self.timeline.add(now, "tcas", ac.name, "clear of conflict: landing again")
                 txns = ac.profile.land(sysid)
+            elif ac.holding:      # circling in LOITER: back to its level, not to the mission
+                self.timeline.add(now, "tcas", ac.name, f"clear of conflict: holding at {ac.planned_altitude:.0f} m")
+                txns = ac.profile.change_altitude(sysid, ac.planned_altitude, self.here(self.telemetry.get(sysid)))
             else:
                 self.timeline.add(now, "tcas", ac.name, f"clear of conflict: back to {ac.planned_altitude:.0f} m")
                 txns = ac.profile.resume_altitude(sysid, ac.planned_altitude,
@@ -244,7 +247,8 @@ class Avoidance:
         after the way back. If not, the way back is sent again."""
         for sysid, r in list(self._resumes.items()):
             ac = fleet.get(sysid)
-            if ac is None or not self.steerable(ac) or ac.status is AircraftStatus.DEAD and ac.landing:
+            if ac is None or not self.steerable(ac) or ac.status is AircraftStatus.DEAD and (
+                    ac.landing or ac.holding):
                 del self._resumes[sysid]
                 continue
             v = self.telemetry.get(sysid)
@@ -269,11 +273,12 @@ class Avoidance:
         flying the planner's mission back to standby, is steered like a live
         one (two of them once met 9 m apart, neither told to move), and so is
         one being relaunched (a revived copter took off under the one that had
-        taken over its task: 0 m and 4.9 m). One whose link is lost, or that a
+        taken over its task: 0 m and 4.9 m), or one holding for its landing. One whose link is lost, or that a
         pilot, another GCS or its own failsafe has taken, is left to them."""
         if ac.profile is None:
             return False
-        return ac.status is not AircraftStatus.DEAD or ac.landing or ac.standby_pending or ac.reviving
+        return (ac.status is not AircraftStatus.DEAD or ac.landing or ac.holding
+                or ac.standby_pending or ac.reviving)
 
     async def _send(self, ac: Aircraft, txns: list[CommandTransaction], order: _Order | None) -> None:
         """Run the commands in order, each resent every period until its

@@ -27,6 +27,7 @@ from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, route_timing
 from .avoidance import AdvisoryRecord, Avoidance
 from .crashes import describe, watch
+from .landing import FieldTower
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock, PhaseSample
 from .state import Aircraft, RunState, Task
@@ -118,6 +119,7 @@ class MissionController:
         self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
         self.finished_reason = ""
         self._crash: tuple[str, BaseException] | None = None   # the first background task that raised
+        self.tower = FieldTower(self, lambda ac, txns: self._spawn(self._send_all_and_log(ac, txns)))
 
     # -- helpers -------------------------------------------------------------
     @property
@@ -363,6 +365,7 @@ class MissionController:
             last = now
             self._watch_endurance(now)
             self._watch_standby(now)
+            self.tower.cycle(now)
             if self._death_pending:
                 await self._until(self._replan(now), t_end)
             elif self._ready_to_allocate():
@@ -443,7 +446,7 @@ class MissionController:
                 return f"{name} is DEAD already"
             self.timeline.add(now, "operator", name, "land: landing sequence commanded")
             self._declare_dead(now, ac, "landed by the operator", landing=True)
-            self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
+            self.tower.land(ac, urgent=False)
             return f"land sent to {name}"
         return f"unknown action {action!r} (kill, revive, land)"
 
@@ -525,6 +528,7 @@ class MissionController:
                 ac.revive_requested = False
                 ac.standby_pending = True
                 ac.landing = False       # its standby mission replaced the landing
+                self.tower.forget(ac)
         finally:
             ac.reviving = False
 
@@ -554,7 +558,7 @@ class MissionController:
                               f"{self._usable_time(ac):.0f} s above the reserve; {task.name} needs "
                               f"{need + back:.0f} s with the way back: relieved, landing")
             self._declare_dead(now, ac, "relieved: its battery would not last the task", landing=True)
-            self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
+            self.tower.land(ac, urgent=True)
 
     def _declare_dead(self, now: float, ac: Aircraft, reason: str, landing: bool = False) -> None:
         v = self.vehicle(ac)
@@ -951,6 +955,8 @@ class MissionController:
             await self._start_all(plans)
 
     def _finished(self) -> bool:
+        if self.tower.pending and not self._stop.is_set():
+            return False      # a plane holding for the approach still needs its clearance
         tasks = list(self.state.tasks.values())
         if all(t.status is TaskStatus.DONE for t in tasks):
             if not self._initialised or any((a.status is AircraftStatus.UNSTARTED and a.launched) or a.reviving

@@ -28,6 +28,9 @@ class Aircraft:
     # DEAD and coming down on a landing (the operator's, a relief's, or its
     # own battery failsafe's): still traffic, and still steerable by TCAS
     landing: bool = False
+    # DEAD, told to land, circling at its holding altitude until the
+    # approach is free (planner.landings); planned_altitude is that altitude
+    holding: bool = False
 
     @property
     def name(self) -> str:
