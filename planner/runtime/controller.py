@@ -119,7 +119,7 @@ class MissionController:
         self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
         self.finished_reason = ""
         self._crash: tuple[str, BaseException] | None = None   # the first background task that raised
-        self.tower = FieldTower(self, lambda ac, txns: self._spawn(self._send_all_and_log(ac, txns)))
+        self.tower = FieldTower(self, self._spawn)
 
     # -- helpers -------------------------------------------------------------
     @property
@@ -444,7 +444,7 @@ class MissionController:
         if action == "land":
             if ac.status is AircraftStatus.DEAD:
                 return f"{name} is DEAD already"
-            self.timeline.add(now, "operator", name, "land: landing sequence commanded")
+            self.timeline.add(now, "operator", name, "land: asked (a plane when the approach is free)")
             self._declare_dead(now, ac, "landed by the operator", landing=True)
             self.tower.land(ac, urgent=False)
             return f"land sent to {name}"

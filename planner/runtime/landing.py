@@ -5,7 +5,7 @@ are (LOITER) at their holding altitudes until their turn."""
 from __future__ import annotations
 
 import asyncio
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Coroutine
 
 from ..landings import LandingSequence
 from ..mission.model import AircraftStatus, AircraftType
@@ -26,16 +26,37 @@ def field_sequence(c: "MissionController") -> LandingSequence:
 class FieldTower:
     """Who lands when, for one controller; `send(ac, txns)` runs commands."""
 
-    def __init__(self, c: "MissionController", send: Callable[["Aircraft", list], "asyncio.Task"]) -> None:
+    def __init__(self, c: "MissionController", spawn: Callable[[Coroutine], asyncio.Task]) -> None:
         self.c = c
-        self._send = send
+        self._spawn = spawn
         self._sending: set[asyncio.Task] = set()     # commands not yet answered
+        self._urgent: dict[str, bool] = {}
         self.sequence = field_sequence(c)
 
-    def send(self, ac: "Aircraft", txns: list) -> None:
-        task = self._send(ac, txns)
+    def send(self, ac: "Aircraft", txns: list, on_failure: Callable[[], None] | None = None) -> None:
+        task = self._spawn(self._run(ac, txns, on_failure))
         self._sending.add(task)
         task.add_done_callback(self._sending.discard)
+
+    async def _run(self, ac: "Aircraft", txns: list, on_failure: Callable[[], None] | None) -> None:
+        failure = await self.c._commands(ac, txns)
+        if failure is not None:
+            self.c.timeline.add(self.c.now(), "error", ac.name, failure)
+            if on_failure is not None:
+                on_failure()
+
+    def _retry_clearance(self, ac: "Aircraft") -> None:
+        """The landing command failed (a lossy link): back to the head of
+        the queue, so the next cycle clears it again (or holds it)."""
+        if ac.name in self.sequence.on_approach and ac.status is AircraftStatus.DEAD:
+            self.sequence.on_approach.discard(ac.name)
+            ac.landing = False
+            self.sequence.request(ac.name, self._urgent.get(ac.name, False), -1.0)
+
+    def _retry_hold(self, ac: "Aircraft") -> None:
+        """The hold failed: the next cycle gives it a level and sends it again."""
+        if self.sequence.holding(ac.name):
+            self.sequence.slots.pop(ac.name, None)
 
     def land(self, ac: "Aircraft", urgent: bool) -> None:
         """`ac` (already DEAD with landing asked) must land: a multirotor
@@ -45,6 +66,7 @@ class FieldTower:
             self.send(ac, ac.profile.land(ac.spec.sysid))
             return
         ac.landing = False           # not yet: sequenced
+        self._urgent[ac.name] = urgent or self._urgent.get(ac.name, False)
         self.sequence.request(ac.name, urgent, self.c.now())
 
     @property
@@ -65,9 +87,9 @@ class FieldTower:
         for ac in planes:
             v = self.c.vehicle(ac)
             # coming down by itself (battery failsafe): it has the approach, whoever was cleared
-            if ac.landing and v.battery_failing and v.airborne and ac.name not in seq.on_approach:
+            if v.battery_failing and v.airborne and ac.name not in seq.on_approach:
                 seq.landing_alone(ac.name)
-                ac.holding = False
+                ac.holding, ac.landing = False, True
         named = seq.on_approach | set(seq.waiting)
         if not named:
             return
@@ -81,10 +103,11 @@ class FieldTower:
                                                       f"taken ({ahead})")
             here = self.c._here(self.c.vehicle(ac))
             self.send(ac, [ac.profile.set_mode(ac.spec.sysid, ac.profile.loiter_mode),
-                           *ac.profile.change_altitude(ac.spec.sysid, altitude, here)])
+                           *ac.profile.change_altitude(ac.spec.sysid, altitude, here)],
+                      lambda ac=ac: self._retry_hold(ac))
         for name in decision.cleared:
             ac = self.c.state.aircraft[name]
             assert ac.profile is not None
             ac.holding, ac.landing = False, True
             self.c.timeline.add(now, "landing", name, "cleared to land: landing sequence commanded")
-            self.send(ac, ac.profile.land(ac.spec.sysid))
+            self.send(ac, ac.profile.land(ac.spec.sysid), lambda ac=ac: self._retry_clearance(ac))
