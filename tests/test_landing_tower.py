@@ -7,8 +7,6 @@ from __future__ import annotations
 import asyncio
 
 from planner.clock import MissionClock
-from planner.link.command_client import CommandOutcome, CommandResult
-from planner.link.hub import Hub
 from planner.link.wire import MAV
 from planner.mission.model import AircraftStatus
 from planner.mission.xmlio import load_mission
@@ -16,29 +14,15 @@ from planner.profiles import ARDUPLANE
 from planner.runtime.controller import MissionController, RunOptions
 from planner.runtime.timeline import Timeline
 
+from .scripted_hub import ScriptedHub
 from .support import ROOT
-
-
-class ScriptedHub(Hub):
-    """Answers every command at once; the first `fail_land` DO_LAND_STARTs fail."""
-
-    def __init__(self, clock, fail_land: int) -> None:
-        super().__init__(clock)
-        self.fail_land = fail_land
-        self.sent: list[tuple[int, int, tuple]] = []     # (sysid, command, params)
-
-    async def run(self, txn):
-        self.sent.append((txn.target_system, txn.command, tuple(txn.params)))
-        failed = txn.command == MAV.MAV_CMD_DO_LAND_START and self.fail_land > 0
-        self.fail_land -= failed
-        return CommandOutcome(txn.command, CommandResult.TIMEOUT if failed else CommandResult.ACCEPTED, 1)
 
 
 def test_the_tower_clears_one_holds_the_other_and_sends_a_failed_clearance_again():
     async def scenario():
         mission = load_mission(ROOT / "missions" / "two-planes.xml")
         clock = MissionClock(1.0)
-        hub = ScriptedHub(clock, fail_land=1)
+        hub = ScriptedHub(clock, {MAV.MAV_CMD_DO_LAND_START: 1})
         c = MissionController(mission, hub, clock, Timeline(), RunOptions(tcas=False))
         for ac in c.state.aircraft.values():
             ac.profile, ac.status, ac.launched = ARDUPLANE, AircraftStatus.ALIVE, True

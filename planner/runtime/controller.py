@@ -333,10 +333,14 @@ class MissionController:
 
     async def _climb_then_start(self, ac: Aircraft, plan: PlannedMission) -> str | None:
         """For autopilots that take off in GUIDED: wait for the climb (flight
-        time, outside the phase's exchanges), then start the mission."""
+        time, outside the phase's exchanges), then start the mission; not
+        while TCAS has it under a resolution advisory, which the mission's
+        AUTO would override (the soak, seed 100024: a copter told to climb
+        clear of another was sent on to its standby point at 30 m and met
+        it 8 m apart)."""
         assert ac.profile is not None
         deadline = self.now() + 120.0
-        while self.vehicle(ac).alt < 0.8 * TAKEOFF_ALTITUDE:
+        while self.vehicle(ac).alt < 0.8 * TAKEOFF_ALTITUDE or self.in_resolution(ac.spec.sysid):
             if self.now() > deadline:
                 return f"no climb to {TAKEOFF_ALTITUDE:.0f} m after takeoff"
             await self.clock.sleep(0.2)
