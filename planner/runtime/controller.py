@@ -313,7 +313,7 @@ class MissionController:
             ac.plan = plan
             ac.planned_altitude = self._standby_altitude(ac)
             if airborne:
-                failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+                failure = await self._start_when_clear(ac, plan)
             else:
                 # a relaunch (it has flown) names the first item: the old current one may be a Land
                 failure = await self._commands(ac, ac.profile.launch(ac.spec.sysid, TAKEOFF_ALTITUDE,
@@ -340,9 +340,20 @@ class MissionController:
         it 8 m apart)."""
         assert ac.profile is not None
         deadline = self.now() + 120.0
-        while self.vehicle(ac).alt < 0.8 * TAKEOFF_ALTITUDE or self.in_resolution(ac.spec.sysid):
+        while self.vehicle(ac).alt < 0.8 * TAKEOFF_ALTITUDE:
             if self.now() > deadline:
                 return f"no climb to {TAKEOFF_ALTITUDE:.0f} m after takeoff"
+            await self.clock.sleep(0.2)
+        return await self._start_when_clear(ac, plan, deadline)
+
+    async def _start_when_clear(self, ac: Aircraft, plan: PlannedMission,
+                                deadline: float | None = None) -> str | None:
+        """Start an airborne aircraft's mission once no resolution advisory
+        holds it (AUTO would undo the advisory; by `deadline` at the latest,
+        120 s from now by default: TCAS steers it again if need be)."""
+        assert ac.profile is not None
+        deadline = self.now() + 120.0 if deadline is None else deadline
+        while self.in_resolution(ac.spec.sysid) and self.now() <= deadline:
             await self.clock.sleep(0.2)
         return await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
 
