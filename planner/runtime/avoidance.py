@@ -29,6 +29,7 @@ from ..link.wire import MAV
 from ..mission.model import AircraftStatus, AircraftType, TcasSettings
 from ..profiles import Here
 from ..tcas import Tcas, TcasDecision, Threat, Track, closest_approach
+from .crashes import watch
 from .state import Aircraft
 from .timeline import Timeline
 
@@ -113,6 +114,7 @@ class Avoidance:
         self._next_relay = 0.0
         self._stale: set[int] = set()
         self._tasks: set[asyncio.Task] = set()
+        self._crash: BaseException | None = None   # a command task that raised
         telemetry.listeners.append(self._on_message)
 
     def _on_message(self, v: VehicleState, msg) -> None:
@@ -137,15 +139,20 @@ class Avoidance:
                 now = self.clock.now()
                 if now - next_t > period:
                     next_t += period * math.floor((now - next_t) / period)
+                if self._crash is not None:
+                    raise self._crash     # run()'s own task fails: the controller ends the run
                 self.cycle(now)
         finally:
             for t in list(self._tasks):
                 t.cancel()
 
     def _spawn(self, coro) -> None:
-        task = asyncio.get_running_loop().create_task(coro)
+        task = watch(asyncio.get_running_loop().create_task(coro, name=coro.__qualname__), self._crashed)
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
+
+    def _crashed(self, name: str, exc: BaseException) -> None:
+        self._crash = self._crash or exc
 
     # -- one cycle -----------------------------------------------------------------
     def cycle(self, now: float) -> TcasDecision:
@@ -219,6 +226,9 @@ class Avoidance:
             if ac.status is AircraftStatus.DEAD and ac.landing:
                 self.timeline.add(now, "tcas", ac.name, "clear of conflict: landing again")
                 txns = ac.profile.land(sysid)
+            elif ac.holding:      # circling in LOITER: back to its level, not to the mission
+                self.timeline.add(now, "tcas", ac.name, f"clear of conflict: holding at {ac.planned_altitude:.0f} m")
+                txns = ac.profile.change_altitude(sysid, ac.planned_altitude, self.here(self.telemetry.get(sysid)))
             else:
                 self.timeline.add(now, "tcas", ac.name, f"clear of conflict: back to {ac.planned_altitude:.0f} m")
                 txns = ac.profile.resume_altitude(sysid, ac.planned_altitude,
@@ -242,7 +252,8 @@ class Avoidance:
         after the way back. If not, the way back is sent again."""
         for sysid, r in list(self._resumes.items()):
             ac = fleet.get(sysid)
-            if ac is None or not self.steerable(ac) or ac.status is AircraftStatus.DEAD and ac.landing:
+            if ac is None or not self.steerable(ac) or ac.status is AircraftStatus.DEAD and (
+                    ac.landing or ac.holding):
                 del self._resumes[sysid]
                 continue
             v = self.telemetry.get(sysid)
@@ -267,11 +278,12 @@ class Avoidance:
         flying the planner's mission back to standby, is steered like a live
         one (two of them once met 9 m apart, neither told to move), and so is
         one being relaunched (a revived copter took off under the one that had
-        taken over its task: 0 m and 4.9 m). One whose link is lost, or that a
+        taken over its task: 0 m and 4.9 m), or one holding for its landing. One whose link is lost, or that a
         pilot, another GCS or its own failsafe has taken, is left to them."""
         if ac.profile is None:
             return False
-        return ac.status is not AircraftStatus.DEAD or ac.landing or ac.standby_pending or ac.reviving
+        return (ac.status is not AircraftStatus.DEAD or ac.landing or ac.holding
+                or ac.standby_pending or ac.reviving)
 
     async def _send(self, ac: Aircraft, txns: list[CommandTransaction], order: _Order | None) -> None:
         """Run the commands in order, each resent every period until its

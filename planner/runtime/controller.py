@@ -26,6 +26,8 @@ from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, 
 from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, route_timing
 from .avoidance import AdvisoryRecord, Avoidance
+from .crashes import describe, watch
+from .landing import FieldTower
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock, PhaseSample
 from .state import Aircraft, RunState, Task
@@ -116,6 +118,8 @@ class MissionController:
         self._started_at: dict[str, float] = {}   # aircraft -> when its task mission started
         self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
         self.finished_reason = ""
+        self._crash: tuple[str, BaseException] | None = None   # the first background task that raised
+        self.tower = FieldTower(self, self._spawn)
 
     # -- helpers -------------------------------------------------------------
     @property
@@ -133,10 +137,18 @@ class MissionController:
         return self.telemetry.get(ac.spec.sysid)
 
     def _spawn(self, coro) -> asyncio.Task:
-        task = asyncio.get_running_loop().create_task(coro)
+        task = watch(asyncio.get_running_loop().create_task(coro, name=coro.__qualname__), self._crashed)
         self._background.add(task)
         task.add_done_callback(self._background.discard)
         return task
+
+    def _crashed(self, name: str, exc: BaseException) -> None:
+        """A background task raised: a bug, and what it was doing will
+        never happen. End the run now (run() raises RunError) rather than
+        wait for the --max-duration."""
+        if self._crash is None:
+            self._crash = (name, exc)
+            self.stop(describe(name, exc))
 
     async def command(self, txn: CommandTransaction) -> CommandOutcome:
         outcome: CommandOutcome = await self.hub.run(txn)
@@ -167,6 +179,8 @@ class MissionController:
         await self._wait_for_fleet()
         tcas_task = self._spawn(self.avoidance.run()) if self.avoidance is not None else None
         self._spawn(self._initialise())
+        for loop_task in self.hub.loops:
+            watch(loop_task, self._crashed)
         try:
             await self._control_loop()
             if self._stop.is_set():
@@ -177,6 +191,8 @@ class MissionController:
             for t in list(self._background):
                 t.cancel()
             await asyncio.gather(*self._background, return_exceptions=True)
+        if self._crash is not None:
+            raise RunError(describe(*self._crash)) from self._crash[1]
 
     async def _wait_for_fleet(self) -> None:
         start = self.now()
@@ -297,7 +313,7 @@ class MissionController:
             ac.plan = plan
             ac.planned_altitude = self._standby_altitude(ac)
             if airborne:
-                failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+                failure = await self._start_when_clear(ac, plan)
             else:
                 # a relaunch (it has flown) names the first item: the old current one may be a Land
                 failure = await self._commands(ac, ac.profile.launch(ac.spec.sysid, TAKEOFF_ALTITUDE,
@@ -317,12 +333,27 @@ class MissionController:
 
     async def _climb_then_start(self, ac: Aircraft, plan: PlannedMission) -> str | None:
         """For autopilots that take off in GUIDED: wait for the climb (flight
-        time, outside the phase's exchanges), then start the mission."""
+        time, outside the phase's exchanges), then start the mission; not
+        while TCAS has it under a resolution advisory, which the mission's
+        AUTO would override (the soak, seed 100024: a copter told to climb
+        clear of another was sent on to its standby point at 30 m and met
+        it 8 m apart)."""
         assert ac.profile is not None
         deadline = self.now() + 120.0
         while self.vehicle(ac).alt < 0.8 * TAKEOFF_ALTITUDE:
             if self.now() > deadline:
                 return f"no climb to {TAKEOFF_ALTITUDE:.0f} m after takeoff"
+            await self.clock.sleep(0.2)
+        return await self._start_when_clear(ac, plan, deadline)
+
+    async def _start_when_clear(self, ac: Aircraft, plan: PlannedMission,
+                                deadline: float | None = None) -> str | None:
+        """Start an airborne aircraft's mission once no resolution advisory
+        holds it (AUTO would undo the advisory; by `deadline` at the latest,
+        120 s from now by default: TCAS steers it again if need be)."""
+        assert ac.profile is not None
+        deadline = self.now() + 120.0 if deadline is None else deadline
+        while self.in_resolution(ac.spec.sysid) and self.now() <= deadline:
             await self.clock.sleep(0.2)
         return await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
 
@@ -349,6 +380,7 @@ class MissionController:
             last = now
             self._watch_endurance(now)
             self._watch_standby(now)
+            self.tower.cycle(now)
             if self._death_pending:
                 await self._until(self._replan(now), t_end)
             elif self._ready_to_allocate():
@@ -368,13 +400,14 @@ class MissionController:
         by the run's deadline (100 aircraft's uploads on a loaded machine
         took minutes): past it the loop gives up and run() cancels what is
         left in flight; a vehicle whose upload is cut off keeps its previous
-        mission, as the mission protocol has it. Its errors are the loop's."""
-        task = asyncio.get_running_loop().create_task(coro)
+        mission, as the mission protocol has it. An exception in it ends the
+        run (_crashed)."""
+        task = watch(asyncio.get_running_loop().create_task(coro, name=coro.__qualname__), self._crashed)
         left = t_end - self.now()
         timeout = self.clock.to_wall(max(0.0, left)) + 0.01 if math.isfinite(left) else None
         done, _ = await asyncio.wait({task}, timeout=timeout)
         if task in done:
-            task.result()
+            return     # a failure ends the run through _crashed
         else:
             self._background.add(task)     # cancelled by run() as the loop ends
             task.add_done_callback(self._background.discard)
@@ -426,9 +459,9 @@ class MissionController:
         if action == "land":
             if ac.status is AircraftStatus.DEAD:
                 return f"{name} is DEAD already"
-            self.timeline.add(now, "operator", name, "land: landing sequence commanded")
+            self.timeline.add(now, "operator", name, "land: asked (a plane when the approach is free)")
             self._declare_dead(now, ac, "landed by the operator", landing=True)
-            self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
+            self.tower.land(ac, urgent=False)
             return f"land sent to {name}"
         return f"unknown action {action!r} (kill, revive, land)"
 
@@ -510,6 +543,7 @@ class MissionController:
                 ac.revive_requested = False
                 ac.standby_pending = True
                 ac.landing = False       # its standby mission replaced the landing
+                self.tower.forget(ac)
         finally:
             ac.reviving = False
 
@@ -539,7 +573,7 @@ class MissionController:
                               f"{self._usable_time(ac):.0f} s above the reserve; {task.name} needs "
                               f"{need + back:.0f} s with the way back: relieved, landing")
             self._declare_dead(now, ac, "relieved: its battery would not last the task", landing=True)
-            self._spawn(self._send_all_and_log(ac, ac.profile.land(ac.spec.sysid)))
+            self.tower.land(ac, urgent=True)
 
     def _declare_dead(self, now: float, ac: Aircraft, reason: str, landing: bool = False) -> None:
         v = self.vehicle(ac)
@@ -936,6 +970,8 @@ class MissionController:
             await self._start_all(plans)
 
     def _finished(self) -> bool:
+        if self.tower.pending and not self._stop.is_set():
+            return False      # a plane holding for the approach still needs its clearance
         tasks = list(self.state.tasks.values())
         if all(t.status is TaskStatus.DONE for t in tasks):
             if not self._initialised or any((a.status is AircraftStatus.UNSTARTED and a.launched) or a.reviving
