@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import time
 from dataclasses import dataclass, field, replace
 
 from ..allocation import Candidate, Job, allocate
@@ -28,6 +27,7 @@ from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, r
 from .avoidance import AdvisoryRecord, Avoidance
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock, PhaseSample
+from .search_process import SearchProcess
 from .state import Aircraft, RunState, Task
 from .timeline import Timeline
 
@@ -41,13 +41,6 @@ BANK_LIMIT_DEG = 35.0     # planning assumption for the turn radius outside zone
 
 class RunError(MavcoopError):
     pass
-
-
-def _cpu_timed(fn, *args):
-    """fn(*args) and the CPU seconds this thread spent on it."""
-    t0 = time.thread_time()
-    result = fn(*args)
-    return result, time.thread_time() - t0
 
 
 @dataclass(frozen=True)
@@ -99,6 +92,7 @@ class MissionController:
         self.avoidance = Avoidance(mission.tcas, hub, clock, timeline, self.telemetry,
                                    self.state.aircraft.values, self._here) if self.options.tcas else None
         self.uploads: list[UploadRecord] = []
+        self.search = SearchProcess()     # the route search, out of this process's GIL
         self.tracks: dict[str, list[tuple[float, float, float, float]]] = {
             a.name: [] for a in mission.aircraft}
         self._pending_events = sorted(self.options.events, key=lambda e: e.time)
@@ -164,6 +158,8 @@ class MissionController:
         # --max-duration bounds the whole run, waiting for the fleet and
         # launching it included, whatever the fleet's size.
         self._t_end = self.now() + self.options.max_duration
+        if len(self.mission.tasks) > len(self.mission.aircraft):
+            await self.search.start()      # routes will be searched: import the search meanwhile
         await self._wait_for_fleet()
         tcas_task = self._spawn(self.avoidance.run()) if self.avoidance is not None else None
         self._spawn(self._initialise())
@@ -177,6 +173,7 @@ class MissionController:
             for t in list(self._background):
                 t.cancel()
             await asyncio.gather(*self._background, return_exceptions=True)
+            await self.search.close()
 
     async def _wait_for_fleet(self) -> None:
         start = self.now()
@@ -767,20 +764,23 @@ class MissionController:
         first task; working aircraft take part from where their task ends,
         so the tasks planned after it wait for them.
 
-        The search runs in a worker thread: for a large fleet it takes
-        seconds, which must not stop the event loop reading telemetry and
-        running TCAS meanwhile. The phase's compute counts that thread's own
-        CPU time, not the wall time it shared with the loop."""
+        The search runs in a process of its own (search_process: in a
+        thread it shared the GIL and held the loop up to a second at 30
+        aircraft): for a large fleet it takes seconds, which must not stop
+        the event loop reading telemetry and running TCAS meanwhile. The
+        phase's compute counts that process's CPU time, not the wall time
+        the loop was free meanwhile."""
         m = self.mission
         busy = [a for a in self.state.aircraft.values()
                 if a.status is AircraftStatus.WORKING and a.task is not None]
         vehicles = [self._router_vehicle(ac) for ac in idle]
         vehicles += [self._router_vehicle(ac, self.state.tasks[ac.task].lanes[-1].end) for ac in busy]
         works = [self._work(t) for t in open_tasks]
-        waited, version = time.perf_counter(), self.state.version
-        plan, cpu = await asyncio.to_thread(_cpu_timed, plan_fleet, vehicles, works,
-                                            Objective(m.objective.value), m.priority_weight)
-        sample.compute += cpu - (time.perf_counter() - waited)
+        version = self.state.version
+        found = await self.search.call(plan_fleet, vehicles, works, Objective(m.objective.value),
+                                       m.priority_weight)
+        plan = found.value
+        sample.compute += found.cpu - found.waited
         self._changed_while_planning |= self.state.version != version
         routes = {name: route for name, route in plan.routes.items() if route}
         self.timeline.add(now, "plan", "planner",
