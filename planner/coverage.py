@@ -168,6 +168,10 @@ def convexity_problem(vertices: Sequence[tuple[float, float]]) -> str | None:
     scale = max(max(abs(c) for v in vertices for c in v), 1.0)
     sign = 0
     turning = 0.0
+    # Turns all one way add up to a multiple of 2 pi; each is under pi, so
+    # with 3 or 4 vertices that is 2 pi: only 5 and more (a pentagram) can
+    # wind twice, and only they need the sum (surveys are mostly rectangles).
+    wind = n > 4
     for i in range(n):
         a, b, c = vertices[i - 1], vertices[i], vertices[(i + 1) % n]
         cr = _cross(a, b, c)
@@ -177,9 +181,10 @@ def convexity_problem(vertices: Sequence[tuple[float, float]]) -> str | None:
         if sign and s != sign:
             return f"the polygon is not convex (it turns the other way at vertex {i + 1})"
         sign = s
-        h1 = math.atan2(b[1] - a[1], b[0] - a[0])
-        h2 = math.atan2(c[1] - b[1], c[0] - b[0])
-        turning += (h2 - h1 + math.pi) % (2 * math.pi) - math.pi
+        if wind:
+            h1 = math.atan2(b[1] - a[1], b[0] - a[0])
+            h2 = math.atan2(c[1] - b[1], c[0] - b[0])
+            turning += (h2 - h1 + math.pi) % (2 * math.pi) - math.pi
     if abs(turning) > 2 * math.pi + 1e-6:
         return "the polygon is not convex (its edges cross each other)"
     return None
@@ -401,25 +406,28 @@ def polygon_lanes(
     def plan(reverse_order: bool, reverse_first: bool) -> list[Lane]:
         seq = order[::-1] if reverse_order else order
         lanes = []
+        # each row's two ends, once: a lane's ends are the row's, maybe swapped
         for index, row in enumerate(seq):
             c, a0, a1 = rows[row]
+            p0, p1 = point(a0, c), point(a1, c)
             backwards = (index % 2 == 1) != reverse_first
-            a, b = (a1, a0) if backwards else (a0, a1)
-            lanes.append(Lane(index, point(a, c), point(b, c)))
+            lanes.append(Lane(index, p1, p0) if backwards else Lane(index, p0, p1))
         return lanes
 
     if start_near is None:
         return plan(False, False)
 
-    def first_point(reverse_order: bool, reverse_first: bool) -> tuple[float, float]:
-        c, a0, a1 = rows[order[-1] if reverse_order else order[0]]
-        return point(a1 if reverse_first else a0, c)
-
     # Only the first point decides between the four starts: build the chosen
     # plan alone (the first of equals, as min() over all four would).
-    ro, rf = min(((ro, rf) for ro in (False, True) for rf in (False, True)),
-                 key=lambda o: math.dist(first_point(*o), start_near))
-    return plan(ro, rf)
+    best = None
+    for ro in (False, True):
+        c, a0, a1 = rows[order[-1] if ro else order[0]]
+        for rf in (False, True):
+            d = math.dist(point(a1 if rf else a0, c), start_near)
+            if best is None or d < best[0]:
+                best = (d, ro, rf)
+    assert best is not None
+    return plan(best[1], best[2])
 
 
 def rectangle_vertices(corner1: tuple[float, float],

@@ -20,7 +20,7 @@ from ..clock import MissionClock
 from .signing import Signing
 from .tlog import TlogWriter
 from .transport import Address, Transport, open_transport
-from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV
+from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV, frame_crc
 
 log = logging.getLogger(__name__)
 TICK_WALL = 0.005   # how often transactions are ticked, wall seconds
@@ -78,7 +78,7 @@ def frame_v2(msg, seq: int, sysid: int, compid: int) -> bytes:
     kind = type(msg)   # the class's id: COLLISION has a field called id
     header = _FRAME_HEADER.pack(MAV.PROTOCOL_MARKER_V2, len(body), 0, 0, seq, sysid, compid,
                                 kind.id & 0xFFFF, kind.id >> 16)
-    return header + body + _CRC.pack(MAV.x25crc(header[1:] + body + bytes((kind.crc_extra,))).crc)
+    return header + body + _CRC.pack(frame_crc(header[1:] + body + bytes((kind.crc_extra,))))
 
 
 class _Capture:

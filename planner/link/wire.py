@@ -15,6 +15,16 @@ MAV = mavlink
 GCS_SYSID = 255
 GCS_COMPID = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190, as QGroundControl uses
 AUTOPILOT_COMPID = mavlink.MAV_COMP_ID_AUTOPILOT1
+_MCRF4XX = getattr(mavlink, "mcrf4xx", None)   # fastcrc's C function, when pymavlink found it
+
+
+def frame_crc(data: bytes) -> int:
+    """MAVLink's CRC-16/MCRF4XX of `data` (a frame after its magic byte, plus
+    CRC_EXTRA): fastcrc's C function called directly when pymavlink uses it
+    (x25crc's object and type checks cost five times the CRC), else x25crc."""
+    if _MCRF4XX is not None:
+        return _MCRF4XX(data, 0xFFFF)
+    return mavlink.x25crc(data).crc
 
 
 @dataclass(frozen=True)

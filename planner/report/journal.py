@@ -17,7 +17,7 @@ import struct
 import zlib
 from typing import Any, Callable
 
-from ..link.wire import GCS_COMPID, GCS_SYSID, MAV
+from ..link.wire import GCS_COMPID, GCS_SYSID, MAV, frame_crc
 
 PAYLOAD_TYPE = 0xC0C0        # 49344: > 32767, a "local" TUNNEL payload type
 _HEADER = struct.Struct("<HHH")   # document id, chunk index, chunk count
@@ -29,6 +29,7 @@ _TUNNEL = MAV.MAVLink_tunnel_message
 _FRAME_HEADER = struct.Struct("<BBBBBBBHB")   # MAVLink 2: magic, len, flags x2, seq, sysid, compid, msgid
 _TUNNEL_FIELDS = struct.Struct("<HBBB")       # payload_type, target system, component, payload_length
 _CRC = struct.Struct("<H")
+_CRC_EXTRA = bytes((_TUNNEL.crc_extra,))
 
 
 def tunnel_frame(seq: int, payload: bytes) -> bytes:
@@ -38,12 +39,11 @@ def tunnel_frame(seq: int, payload: bytes) -> bytes:
     (a 128-element list, trailing zeros stripped one by one in Python)
     cost several times the compression. Byte for byte the same frame
     (tests/test_journal_frames.py)."""
-    body = _TUNNEL_FIELDS.pack(PAYLOAD_TYPE, GCS_SYSID, GCS_COMPID, len(payload)) + payload
-    body = body[:max(1, len(body.rstrip(b"\0")))]    # MAVLink 2 truncates trailing zero bytes
+    body = (_TUNNEL_FIELDS.pack(PAYLOAD_TYPE, GCS_SYSID, GCS_COMPID, len(payload)) + payload).rstrip(b"\0")
+    body = body or b"\0"    # MAVLink 2 truncates trailing zero bytes, keeping one
     header = _FRAME_HEADER.pack(MAV.PROTOCOL_MARKER_V2, len(body), 0, 0, seq, GCS_SYSID, GCS_COMPID,
                                 _TUNNEL.id & 0xFFFF, _TUNNEL.id >> 16)
-    crc = MAV.x25crc(header[1:] + body + bytes((_TUNNEL.crc_extra,))).crc
-    return header + body + _CRC.pack(crc)
+    return header + body + _CRC.pack(frame_crc(header[1:] + body + _CRC_EXTRA))
 
 
 class JournalWriter:

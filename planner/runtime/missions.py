@@ -30,15 +30,27 @@ class MissionBuilder:
     def __init__(self, mission: Mission, origin: GeoOrigin) -> None:
         self.mission = mission
         self.origin = origin
+        # Every mission of an aircraft ends with the same standby circle and
+        # landing (items are immutable): built once, with its first mission.
+        self._tails: dict[str, tuple[MissionItem, ...]] = {}
+        self._home: MissionItem | None = None
 
     def _at(self, command: int, x: float, y: float, alt: float, **params: float) -> MissionItem:
         lat, lon = self.origin.to_int(x, y)
         return MissionItem(command=command, x=lat, y=lon, z=alt, **params)
 
     def home_item(self) -> MissionItem:
-        return self._at(MAV.MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 0.0)
+        if self._home is None:
+            self._home = self._at(MAV.MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 0.0)
+        return self._home
 
     def _standby_and_landing(self, spec: AircraftSpec) -> list[MissionItem]:
+        tail = self._tails.get(spec.name)
+        if tail is None:
+            tail = self._tails[spec.name] = tuple(self._build_standby_and_landing(spec))
+        return list(tail)
+
+    def _build_standby_and_landing(self, spec: AircraftSpec) -> list[MissionItem]:
         m = self.mission
         wp = m.waypoint(spec.standby)
         alt = wp.alt if wp.alt > 0 else m.cruise_altitude
