@@ -144,13 +144,16 @@ def bench_phases(runs: int, speedup: float) -> dict:
                 stop(planner, sitl)
             summary = json.loads((Path(out) / "paper-run.json").read_text())
             for name, s in summary["phases"].items():
-                d = per_phase.setdefault(name, {"compute_ms": [], "wall_ms": [], "paper_ms": s["paper_ms"]})
+                d = per_phase.setdefault(name, {"compute_ms": [], "wall_ms": [], "record_ms": [],
+                                                "paper_ms": s["paper_ms"]})
                 if s["count"]:
                     d["compute_ms"].append(s["compute_ms"])
                     d["wall_ms"].append(s["wall_ms"])
+                    d["record_ms"].append(s.get("record_ms", float("nan")))
             replans.append(replan_latency(Path(out), summary, "red", sysids))
         print(f"  phases: run {i + 1}/{runs} done", file=sys.stderr, flush=True)
     phases = {name: {"compute_ms": statistics.median(d["compute_ms"]), "wall_ms": statistics.median(d["wall_ms"]),
+                     "record_ms": statistics.median(d["record_ms"]),
                      "paper_ms": d["paper_ms"], "runs": len(d["compute_ms"])}
               for name, d in per_phase.items() if d["compute_ms"]}
     keys = ("failing_to_dead_ms", "dead_to_first_command_ms", "dead_to_accepted_ms")
@@ -523,12 +526,13 @@ def growth_plot(points: list[dict], path: Path) -> None:
 def table(result: dict) -> str:
     lines = ["== phases of the paper's scenario (median of runs; speedup "
              f"{result['phases']['speedup']:g}) ==",
-             f"{'phase':<16}{'compute ms':>11}{'wall ms':>10}{'paper ms':>10}   aim: compute < "
-             f"{PHASE_AIM_COMPUTE_MS:g} ms, wall < {PHASE_AIM_WALL_MS:g} ms"]
+             f"{'phase':<16}{'compute ms':>11}{'record ms':>10}{'wall ms':>10}{'paper ms':>10}   aim: compute < "
+             f"{PHASE_AIM_COMPUTE_MS:g} ms, wall < {PHASE_AIM_WALL_MS:g} ms (record: the timeline's "
+             "terminal line and journal frames)"]
     for name, s in result["phases"]["phases"].items():
         ok = s["compute_ms"] < PHASE_AIM_COMPUTE_MS and s["wall_ms"] < PHASE_AIM_WALL_MS
-        lines.append(f"{name:<16}{s['compute_ms']:>11.3f}{s['wall_ms']:>10.2f}{s['paper_ms']:>10}   "
-                     f"{'met' if ok else 'MISSED'}")
+        lines.append(f"{name:<16}{s['compute_ms']:>11.3f}{s.get('record_ms', float('nan')):>10.3f}"
+                     f"{s['wall_ms']:>10.2f}{s['paper_ms']:>10}   {'met' if ok else 'MISSED'}")
     r = result["phases"]["replanning"]
     lines += ["", f"== replanning latency (wall, median of {r['runs']} runs; aim < {REPLAN_AIM_MS:g} ms "
                   "after detection) ==",

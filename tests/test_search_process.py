@@ -206,7 +206,7 @@ def test_the_controller_searches_routes_in_its_child_process():
     from planner.mission.model import AircraftStatus
     from planner.mission.xmlio import load_mission
     from planner.runtime.controller import MissionController, RunOptions
-    from planner.runtime.phases import PhaseClock, PhaseSample
+    from planner.runtime.phases import PhaseSample
     from planner.runtime.timeline import Timeline
 
     from .support import ROOT
@@ -225,7 +225,7 @@ def test_the_controller_searches_routes_in_its_child_process():
     async def main():
         sample = PhaseSample()
         try:
-            with PhaseClock.computing(sample):      # as _allocate times it
+            with c.phases.computing(sample):      # as _allocate times it
                 decisions = await c._decide_routes(0.0, idle, tasks, sample)
             return decisions, c.search.pid, sample
         finally:

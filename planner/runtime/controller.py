@@ -87,7 +87,7 @@ class MissionController:
         self.state = RunState(
             {a.name: Aircraft(a, planned_altitude=mission.cruise_altitude) for a in mission.aircraft},
             {t.name: Task(t) for t in mission.tasks}, timeline)
-        self.phases = PhaseClock()
+        self.phases = PhaseClock(recorded=lambda: timeline.recording)
         # TCAS on the wire (planner.runtime.avoidance); None when turned off
         self.avoidance = Avoidance(mission.tcas, hub, clock, timeline, self.telemetry,
                                    self.state.aircraft.values, self._here) if self.options.tcas else None
@@ -285,7 +285,7 @@ class MissionController:
         v = self.vehicle(ac)
         airborne = v.airborne
         with self.phases.phase("initialisation") as sample:
-            with PhaseClock.computing(sample):
+            with self.phases.computing(sample):
                 plan = self.builder.standby(ac.spec, ac.profile, takeoff=not airborne)
             result = await self.upload(ac, plan)
             if not result.ok:
@@ -580,7 +580,7 @@ class MissionController:
             if not track or self.now() - track[-1][0] >= 0.5:
                 track.append((self.now(), v.x, v.y, v.alt))
         elif kind == "MISSION_ITEM_REACHED" and ac.task is not None and ac.plan is not None:
-            with self.phases.phase("executing") as sample, PhaseClock.computing(sample):
+            with self.phases.phase("executing") as sample, self.phases.computing(sample):
                 self._lane_progress(ac, msg.seq)
         elif kind == "MISSION_CURRENT" and ac.task is not None and ac.plan is not None:
             self._progress_from_current(ac, msg)
@@ -618,7 +618,7 @@ class MissionController:
         previous = self._last_current.get(ac.name)
         self._last_current[ac.name] = msg.seq
         if previous in ac.plan.lane_end_seq and previous < msg.seq <= previous + 2:
-            with self.phases.phase("executing") as sample, PhaseClock.computing(sample):
+            with self.phases.phase("executing") as sample, self.phases.computing(sample):
                 self._lane_progress(ac, previous)
 
     def _lane_progress(self, ac: Aircraft, seq: int) -> None:
@@ -659,19 +659,22 @@ class MissionController:
     def _lanes(self, task: Task, near: tuple[float, float] | None, speed: float) -> None:
         """Lay the task's lanes once: survey lanes from the corner nearest
         the aircraft given it, or one "lane" (the hover) for an inspection."""
+        if not task.lanes:
+            task.lanes = self._lay(task, near, speed)
+
+    def _lay(self, task: Task, near: tuple[float, float] | None, speed: float) -> list[Lane]:
+        """The lanes _lanes would lay (the laid ones once there are), not stored."""
         if task.lanes:
-            return
+            return task.lanes
         m = self.mission
         spec = task.spec
         if isinstance(spec, InspectTask):
             point = m.waypoint(spec.point).xy
-            task.lanes = [Lane(0, point, point)]
-            return
+            return [Lane(0, point, point)]
         # A fixed wing turns outside the zone; a multirotor turns in place.
         fixed_wing = spec.aircraft_type is AircraftType.FIXED_WING
         radius = turn_radius(speed, BANK_LIMIT_DEG) if fixed_wing else 0.0
-        task.lanes = polygon_lanes(m.zone(spec), spec.spacing, radius, start_near=near,
-                                   turn_radius=radius)
+        return polygon_lanes(m.zone(spec), spec.spacing, radius, start_near=near, turn_radius=radius)
 
     def _entry(self, task: Task) -> tuple[float, float]:
         """Where an aircraft must fly to work on the task: the start of the
@@ -696,9 +699,16 @@ class MissionController:
         if len(open_tasks) > len(idle):
             return await self._decide_routes(now, idle, open_tasks, sample)
         assignments = allocate(candidates, jobs, self.mission.priority_weight)
-        works = {t.name: self._work(t) for t in open_tasks}
+        # A fresh zone is swept from the corner nearest the aircraft given it:
+        # each is checked on the lanes it would fly, laid only if all pass.
+        lanes = {}
+        for a in assignments:
+            ac = self.state.aircraft[a.aircraft]
+            lanes[a.task] = self._lay(self.state.tasks[a.task], (self.vehicle(ac).x, self.vehicle(ac).y),
+                                      ac.spec.cruise_speed)
         if not all(one_task_feasible(self._router_vehicle(self.state.aircraft[a.aircraft]),
-                                     works[a.task]) for a in assignments):
+                                     self._work(self.state.tasks[a.task], lanes[a.task]))
+                   for a in assignments):
             # Some aircraft cannot finish its task with the reserve to get back:
             # the paper's greedy again, among the pairs its battery allows.
             return await self._decide_routes(now, idle, open_tasks, sample)
@@ -706,8 +716,7 @@ class MissionController:
         spare = [a for a in idle if a.name not in {x.aircraft for x in assignments}]
         for a in assignments:
             ac, task = self.state.aircraft[a.aircraft], self.state.tasks[a.task]
-            # A fresh zone is swept from the corner nearest the aircraft given it.
-            self._lanes(task, (self.vehicle(ac).x, self.vehicle(ac).y), ac.spec.cruise_speed)
+            task.lanes = lanes[a.task]
             shared = self._share_zone(now, task, ac, spare) if spare else []
             decisions += shared or [(ac, task, a.reason)]
         return decisions
@@ -825,10 +834,12 @@ class MissionController:
             return min(model, own)
         return model
 
-    def _work(self, task: Task) -> Work:
-        """A task as the router sees it: where it starts and ends, how long."""
+    def _work(self, task: Task, laid: list[Lane] | None = None) -> Work:
+        """A task as the router sees it: where it starts and ends, how long
+        (flown by `laid`, else by its lanes, else by an estimate)."""
         spec = task.spec
-        lanes = task.lanes[task.next_lane:] if task.lanes else None
+        laid = laid if laid is not None else task.lanes
+        lanes = laid[task.next_lane:] if laid else None
         if lanes is None and isinstance(spec, InspectTask):
             p = self.mission.waypoint(spec.point).xy
             lanes = [Lane(0, p, p)]
@@ -842,7 +853,7 @@ class MissionController:
 
     async def _allocate(self, now: float, phase: str) -> None:
         with self.phases.phase(phase) as sample:
-            with PhaseClock.computing(sample):
+            with self.phases.computing(sample):
                 self._changed_while_planning = False
                 plans = await self._commit(now, sample)
                 # something changed while the routes were searched: look again
@@ -925,7 +936,7 @@ class MissionController:
         UNALLOCATED, keeping the lanes already flown; then Algorithm 1 again."""
         self._death_pending.clear()
         with self.phases.phase("updating") as sample:
-            with PhaseClock.computing(sample):
+            with self.phases.computing(sample):
                 for task in self.state.tasks.values():
                     if task.status is TaskStatus.FAILED:
                         task.aircraft = None

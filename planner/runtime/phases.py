@@ -1,13 +1,17 @@
 """Phase timing in the paper's terms (initialisation, starting, executing,
 updating): the time the planner spent computing, and the wall time each phase
-took including its MAVLink exchanges (flight time excluded)."""
+took including its MAVLink exchanges (flight time excluded).
+
+Compute is deciding and building missions. Recording what was decided (the
+timeline's terminal line and journal frames, I/O that the initialisation
+phase always did outside its compute) is kept apart, as `record_ms`."""
 from __future__ import annotations
 
 import statistics
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Iterator
+from typing import Callable, Iterator
 
 PHASES = ("initialisation", "starting", "executing", "updating")
 PAPER_MS = {"initialisation": 120, "starting": 326, "executing": 97, "updating": 305}
@@ -17,11 +21,14 @@ PAPER_MS = {"initialisation": 120, "starting": 326, "executing": 97, "updating":
 class PhaseSample:
     compute: float = 0.0   # seconds of planner computation
     wall: float = 0.0      # seconds from the phase's start to its last exchange done
+    record: float = 0.0    # seconds of recording events within the compute spans
 
 
 @dataclass
 class PhaseClock:
     samples: dict[str, list[PhaseSample]] = field(default_factory=lambda: {p: [] for p in PHASES})
+    # cumulative seconds spent recording (Timeline.recording), read around compute spans
+    recorded: Callable[[], float] = lambda: 0.0
 
     @contextmanager
     def phase(self, name: str) -> Iterator[PhaseSample]:
@@ -33,14 +40,15 @@ class PhaseClock:
             sample.wall = time.perf_counter() - t0
             self.samples[name].append(sample)
 
-    @staticmethod
     @contextmanager
-    def computing(sample: PhaseSample) -> Iterator[None]:
-        t0 = time.perf_counter()
+    def computing(self, sample: PhaseSample) -> Iterator[None]:
+        t0, r0 = time.perf_counter(), self.recorded()
         try:
             yield
         finally:
-            sample.compute += time.perf_counter() - t0
+            record = self.recorded() - r0
+            sample.compute += time.perf_counter() - t0 - record
+            sample.record += record
 
     def summary(self) -> dict[str, dict[str, float]]:
         out = {}
@@ -50,6 +58,7 @@ class PhaseClock:
                 "count": len(got),
                 "compute_ms": statistics.median(s.compute for s in got) * 1e3 if got else float("nan"),
                 "wall_ms": statistics.median(s.wall for s in got) * 1e3 if got else float("nan"),
+                "record_ms": statistics.median(s.record for s in got) * 1e3 if got else float("nan"),
                 "paper_ms": PAPER_MS[name],
             }
         return out

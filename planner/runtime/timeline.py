@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
+from time import perf_counter as _clock
 from typing import Callable, TextIO
 
 
@@ -23,13 +24,19 @@ class Timeline:
     events: list[Event] = field(default_factory=list)
     listeners: list[Callable[[Event], None]] = field(default_factory=list)   # e.g. the log's journal
 
+    # Wall seconds spent recording events (the terminal line, the journal's
+    # frames): I/O, which the phase timings report apart from compute.
+    recording: float = 0.0
+
     def add(self, time: float, kind: str, subject: str, text: str) -> Event:
         event = Event(time, kind, subject, text)
         self.events.append(event)
+        t0 = _clock()
         if self.echo is not None:
             print(event, file=self.echo, flush=True)
         for listener in self.listeners:
             listener(event)
+        self.recording += _clock() - t0
         return event
 
     def of_kind(self, kind: str) -> list[Event]:
