@@ -23,6 +23,7 @@ from ..mission.model import Mission
 from ..report.files import write_run_files
 from ..report.journal import JournalWriter
 from ..report.replay import read_log
+from . import event_loop
 from .controller import MissionController, OperatorEvent, RunError, RunOptions
 from .missions import PlannedMission
 from .state import Aircraft
@@ -264,7 +265,7 @@ def final_report(c: MissionController, paths: dict[str, Path]) -> str:
 
 def main_run(cfg: SessionConfig) -> int:
     try:
-        controller = asyncio.run(run_session(cfg))
+        controller = event_loop.run(run_session(cfg))
     except RunError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
