@@ -247,7 +247,10 @@ async def _mavsdk(port: int, sizes: list[int], repeats: int) -> dict:
 def worker(kind: str, port: int, sizes: list[int], repeats: int) -> None:
     """One client in a process of its own (MAVSDK's threads would otherwise
     share our interpreter's GIL and slow the planner's client down)."""
-    result = asyncio.run((_ours if kind == "ours" else _mavsdk)(port, sizes, repeats))
+    from planner.runtime import event_loop
+    # ours on the loop the planner runs on; MAVSDK's asyncio wrapper on asyncio's
+    run = event_loop.run if kind == "ours" else asyncio.run
+    result = run((_ours if kind == "ours" else _mavsdk)(port, sizes, repeats))
     print("RESULT " + json.dumps(result), flush=True)
 
 

@@ -43,3 +43,15 @@ def test_frames_are_byte_for_byte_pymavlinks():
             assert ours == msg.pack(enc), msg.get_type()
             again = MAV.MAVLink(None).parse_buffer(ours)[0]
             assert again.get_type() == msg.get_type() and again.get_seq() == seq % 256
+
+
+def test_a_prepared_payload_frames_as_a_fresh_pack():
+    """prepare() packs a payload ahead (a mission client's next item); the
+    frame is the same, whatever the sequence number it is framed with."""
+    from planner.link.wire import prepare
+    rng = random.Random(5)
+    for seq in range(200):
+        for msg in _messages(rng):
+            fresh = frame_v2(msg, seq % 256, 255, 190)
+            assert frame_v2(prepare(msg), seq % 256, 255, 190) == fresh
+            assert frame_v2(msg, (seq + 7) % 256, 255, 190)[10:-2] == fresh[10:-2]   # the same body

@@ -17,10 +17,11 @@ from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
 from ..clock import MissionClock
+from .fastpath import decode_single
 from .signing import Signing
 from .tlog import TlogWriter
 from .transport import Address, Transport, open_transport
-from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV, frame_crc
+from .wire import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID, MAV, frame_crc, payload_v2
 
 log = logging.getLogger(__name__)
 TICK_WALL = 0.005   # how often transactions are ticked, wall seconds
@@ -56,12 +57,6 @@ _FRAME_HEADER = struct.Struct("<BBBBBBBHB")   # MAVLink 2: magic, len, flags x2,
 _CRC = struct.Struct("<H")
 
 
-def _payload(mav, crc_extra: int, payload: bytes, force_mavlink1: bool = False) -> bytes:
-    """Stands in for MAVLink_message._pack: hands back the payload the
-    generated pack() built, unframed."""
-    return payload
-
-
 def frame_v2(msg, seq: int, sysid: int, compid: int) -> bytes:
     """The unsigned MAVLink 2 frame pymavlink's MAVLink.send() would write
     for `msg`: the message's own generated pack() builds the payload, the
@@ -69,12 +64,7 @@ def frame_v2(msg, seq: int, sysid: int, compid: int) -> bytes:
     few C calls instead of pymavlink's Python loops. About a third of the
     CPU of a mission item's round trip through the planner went there.
     Byte for byte pymavlink's frame (tests/test_hub_framing.py)."""
-    msg._pack = _payload
-    try:
-        payload = msg.pack(None)
-    finally:
-        del msg._pack
-    body = payload[:max(1, len(payload.rstrip(b"\0")))]   # MAVLink 2 truncates trailing zero bytes
+    body = payload_v2(msg)
     kind = type(msg)   # the class's id: COLLISION has a field called id
     header = _FRAME_HEADER.pack(MAV.PROTOCOL_MARKER_V2, len(body), 0, 0, seq, sysid, compid,
                                 kind.id & 0xFFFF, kind.id >> 16)
@@ -174,6 +164,10 @@ class Hub:
         start afresh rather than let it swallow the next few hundred real bytes."""
         key = (id(transport), address)
         parser = self._parsers.get(key)
+        if self.signing is None and (parser is None or not parser.buf_len()):
+            hot = decode_single(data)
+            if hot is not None:
+                return [hot]
         if parser is None:
             parser = self._parsers[key] = self._new_parser()
         elif parser.buf_len() and data[:1] in (b"\xfd", b"\xfe"):
@@ -235,6 +229,10 @@ class Hub:
                 if not txn.done:
                     self._send_all(src, txn.handle(msg, now))
                     finished |= txn.done
+                    # the answer is out: ready the next one while the vehicle works
+                    ahead = getattr(txn, "prefetch", None)
+                    if ahead is not None and not txn.done:
+                        ahead()
             for callback in self._subscribers:
                 callback(msg)
         if finished:

@@ -12,7 +12,7 @@ import struct
 import zlib
 from dataclasses import dataclass, field
 
-from .wire import MAV, MissionItem, enum_name
+from .wire import MAV, MissionItem, enum_name, prepare
 
 ITEM_TIMEOUT = 0.25   # per item, as the spec and QGroundControl: then send it again
 ACK_TIMEOUT = 1.5     # per answer (the spec's ACK timeout)
@@ -123,14 +123,26 @@ class MissionUpload(_Transaction):
         self._why_verify = ""
         self._verify_tries = 0
         self._resent_last = False
+        self._ready: dict[int, object] = {}   # seq -> the item message prefetch packed
 
     def _count(self):
         return MAV.MAVLink_mission_count_message(
             self.target_system, self.target_component, len(self.items), self.mission_type)
 
     def _item(self, seq: int):
-        return self.items[seq].to_message(self.target_system, self.target_component, seq,
-                                          self.mission_type)
+        msg = self._ready.pop(seq, None)
+        if msg is None:
+            msg = self.items[seq].to_message(self.target_system, self.target_component, seq,
+                                             self.mission_type)
+        return msg
+
+    def prefetch(self) -> None:
+        """Pack the item the vehicle will request next (the hub calls this
+        once an answer is out): its request -> item step then only frames."""
+        seq = -1 if self._last_sent is None else self._last_sent
+        if seq + 1 < len(self.items) and not self._ready:
+            self._ready[seq + 1] = prepare(self.items[seq + 1].to_message(
+                self.target_system, self.target_component, seq + 1, self.mission_type))
 
     @property
     def _all_sent(self) -> bool:
@@ -299,14 +311,25 @@ class MissionDownload(_Transaction):
         super().__init__(target_system, target_component, mission_type)
         self.count: int | None = None
         self.received: list[MissionItem] = []
+        self._ready: dict[int, object] = {}   # seq -> the request prefetch packed
 
     def _request_list(self):
         return MAV.MAVLink_mission_request_list_message(
             self.target_system, self.target_component, self.mission_type)
 
     def _request(self, seq: int):
-        return MAV.MAVLink_mission_request_int_message(
-            self.target_system, self.target_component, seq, self.mission_type)
+        msg = self._ready.pop(seq, None)
+        if msg is None:
+            msg = MAV.MAVLink_mission_request_int_message(
+                self.target_system, self.target_component, seq, self.mission_type)
+        return msg
+
+    def prefetch(self) -> None:
+        """Pack the request after the one just sent (see MissionUpload.prefetch)."""
+        seq = len(self.received) + 1
+        if self.count is not None and seq < self.count and not self._ready:
+            self._ready[seq] = prepare(MAV.MAVLink_mission_request_int_message(
+                self.target_system, self.target_component, seq, self.mission_type))
 
     def start(self, now: float) -> list:
         self.deadline = now + COUNT_RESEND

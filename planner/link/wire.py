@@ -60,3 +60,34 @@ def enum_name(enum: str, value: int) -> str:
     """MAV_MISSION_RESULT 13 -> 'MAV_MISSION_INVALID_SEQUENCE' (or the number)."""
     entry = mavlink.enums.get(enum, {}).get(value)
     return entry.name if entry is not None else f"{enum}({value})"
+
+
+def _payload(mav, crc_extra: int, payload: bytes, force_mavlink1: bool = False) -> bytes:
+    """Stands in for MAVLink_message._pack: hands back the payload the
+    generated pack() built, unframed."""
+    return payload
+
+
+def payload_v2(msg) -> bytes:
+    """`msg`'s MAVLink 2 payload, trailing zero bytes truncated: built by the
+    message's own generated pack(), or the one prepare() kept."""
+    body = msg.__dict__.get(_PREPARED)
+    if body is not None:
+        return body
+    msg._pack = _payload
+    try:
+        payload = msg.pack(None)
+    finally:
+        del msg._pack
+    return payload[:max(1, len(payload.rstrip(b"\0")))]   # MAVLink 2 truncates trailing zero bytes
+
+
+_PREPARED = "_mavcoop_payload"
+
+
+def prepare(msg):
+    """Pack `msg`'s payload now, for a frame_v2 later (a protocol client
+    readies its next answer while the vehicle works on the last one). The
+    message must not change afterwards. Returns `msg`."""
+    msg.__dict__[_PREPARED] = payload_v2(msg)
+    return msg
