@@ -574,7 +574,8 @@ def table(result: dict) -> str:
     lines.append("growth with N (exponent b of ~N^b): " + ", ".join(f"{k} {v:.2f}" for k, v in g.items()))
     m = result["machine"]
     lines += ["", f"machine: {m['cpu']}, {m['cores_usable']} usable cores, Python {m['python']}, "
-                  f"numpy {m['numpy']}, pymavlink {m['pymavlink']}, load at start {m['loadavg_at_start']}, "
+                  f"numpy {m['numpy']}, pymavlink {m['pymavlink']}, planner loop {m.get('event_loop', '?')}, "
+                  f"load at start {m['loadavg_at_start']}, "
                   f"at end {[round(x, 2) for x in m.get('loadavg_at_end', [])]}"]
     return "\n".join(lines)
 
@@ -604,7 +605,8 @@ def main(argv: list[str] | None = None) -> int:
     if ns.worker:
         worker(ns.worker, ns.port, sizes, ns.repeats)
         return 0
-    result: dict = {"machine": machine()}
+    from planner.runtime.event_loop import loop_name
+    result: dict = {"machine": {**machine(), "event_loop": loop_name()}}
     t0 = time.monotonic()
     result["phases"] = bench_phases(ns.runs, ns.speedup)
     result["transfer"] = bench_transfer(sizes, ns.repeats)
