@@ -241,3 +241,32 @@ def test_the_controller_searches_routes_in_its_child_process():
     assert firsts == {name: route[0] for name, route in expected.routes.items() if route}
     # the phase's compute: the child's CPU and this loop's own work, not the child's start-up wait
     assert 0 < sample.compute < 0.2
+
+
+def test_a_run_that_never_hears_its_fleet_leaves_no_search_process_behind():
+    from planner.clock import MissionClock
+    from planner.mission.xmlio import load_mission
+    from planner.runtime.controller import MissionController, RunError, RunOptions
+    from planner.runtime.timeline import Timeline
+
+    from .support import ROOT
+
+    mission = load_mission(ROOT / "missions" / "mixed.xml")     # more tasks than aircraft: warmed up
+    c = MissionController(mission, _NoLink(), MissionClock(1.0), Timeline(),
+                          RunOptions(fleet_timeout=0.2, tcas=False))
+    started = []
+
+    async def main():
+        start = c.search.start
+
+        async def noted():
+            await start()
+            started.append(c.search.pid)
+        c.search.start = noted
+        with pytest.raises(RunError, match="no heartbeat"):
+            await c.run()
+
+    asyncio.run(main())
+    assert started and started[0] is not None and c.search.pid is None
+    with pytest.raises(ProcessLookupError):
+        os.kill(started[0], 0)

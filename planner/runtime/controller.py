@@ -160,7 +160,11 @@ class MissionController:
         self._t_end = self.now() + self.options.max_duration
         if len(self.mission.tasks) > len(self.mission.aircraft):
             await self.search.start()      # routes will be searched: import the search meanwhile
-        await self._wait_for_fleet()
+        try:
+            await self._wait_for_fleet()
+        except BaseException:
+            await self.search.close()
+            raise
         tcas_task = self._spawn(self.avoidance.run()) if self.avoidance is not None else None
         self._spawn(self._initialise())
         try:
