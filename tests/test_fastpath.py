@@ -15,7 +15,7 @@ from .support import RecordingTransport
 
 
 def _hot(rng: random.Random) -> list:
-    """MISSION_REQUEST_INT and MISSION_ITEM_INT with fields of every range,
+    """MISSION_REQUEST_INT, MISSION_ITEM_INT and MISSION_REQUEST with fields of every range,
     zeros at the end (truncated on the wire) and extensions included."""
     lat, lon = rng.randrange(-900000000, 900000000), rng.randrange(-1800000000, 1800000000)
     item = MissionItem(rng.choice([16, 17, 19, 21, 22, 189, 0]), frame=rng.choice([0, 3, 6]),
@@ -25,7 +25,9 @@ def _hot(rng: random.Random) -> list:
                        autocontinue=rng.choice([0, 1]))
     return [item.to_message(rng.randrange(0, 256), rng.randrange(0, 256), rng.randrange(65536), rng.choice([0, 1, 2])),
             MAV.MAVLink_mission_request_int_message(rng.randrange(0, 256), rng.randrange(0, 256),
-                                                    rng.randrange(65536), rng.choice([0, 1, 2, 255]))]
+                                                    rng.randrange(65536), rng.choice([0, 1, 2, 255])),
+            MAV.MAVLink_mission_request_message(rng.randrange(0, 256), rng.randrange(0, 256),
+                                                rng.randrange(65536), rng.choice([0, 1, 2]))]
 
 
 def _same(a, b) -> None:
@@ -53,7 +55,7 @@ def test_hot_frames_decode_as_pymavlink_decodes_them():
             _same(ours, MAV.MAVLink(None).parse_char(frame))
             seen.add((msg.get_type(), len(frame)))
     kinds = {t for t, _ in seen}
-    assert len(kinds) == 2 and all(sum(t == k for t, _ in seen) >= 2 for k in kinds)   # truncated ones too
+    assert len(kinds) == 3 and all(sum(t == k for t, _ in seen) >= 2 for k in kinds)   # truncated ones too
 
 
 def test_everything_else_goes_to_the_parser():

@@ -3,7 +3,8 @@
 An upload is a run of MISSION_REQUEST_INT -> MISSION_ITEM_INT steps and a
 download the other way round; pymavlink's parser (parse_char, its buffer and
 decode()) cost about half the planner's CPU of such a step. A datagram that
-holds exactly one unsigned MAVLink 2 frame of one of these types, with a
+holds exactly one unsigned MAVLink 2 frame of one of these types (and
+MISSION_REQUEST, which ArduPilot may still send), with a
 good CRC, is decoded here in a few C calls into the very object pymavlink's
 decode() builds (same class, fields and header attributes; tests/
 test_fastpath.py); anything else (signed, MAVLink 1, several frames, a bad
@@ -14,8 +15,9 @@ from __future__ import annotations
 from .wire import MAV, frame_crc
 
 _TYPES = {kind.id: (kind, bytes((kind.crc_extra,)), tuple(kind.orders))
-          for kind in (MAV.MAVLink_mission_request_int_message, MAV.MAVLink_mission_item_int_message)}
-# neither has an array or a char field: decode()'s reordering is all there is
+          for kind in (MAV.MAVLink_mission_request_int_message, MAV.MAVLink_mission_item_int_message,
+                       MAV.MAVLink_mission_request_message)}   # ArduPilot may still request with 40
+# none has an array or a char field: decode()'s reordering is all there is
 assert all(sum(k.lengths) == len(k.lengths) and "char" not in "".join(k.fieldtypes)
            for k, _, _ in _TYPES.values())
 
