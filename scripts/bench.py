@@ -144,13 +144,16 @@ def bench_phases(runs: int, speedup: float) -> dict:
                 stop(planner, sitl)
             summary = json.loads((Path(out) / "paper-run.json").read_text())
             for name, s in summary["phases"].items():
-                d = per_phase.setdefault(name, {"compute_ms": [], "wall_ms": [], "paper_ms": s["paper_ms"]})
+                d = per_phase.setdefault(name, {"compute_ms": [], "wall_ms": [], "record_ms": [],
+                                                "paper_ms": s["paper_ms"]})
                 if s["count"]:
                     d["compute_ms"].append(s["compute_ms"])
                     d["wall_ms"].append(s["wall_ms"])
+                    d["record_ms"].append(s.get("record_ms", float("nan")))
             replans.append(replan_latency(Path(out), summary, "red", sysids))
         print(f"  phases: run {i + 1}/{runs} done", file=sys.stderr, flush=True)
     phases = {name: {"compute_ms": statistics.median(d["compute_ms"]), "wall_ms": statistics.median(d["wall_ms"]),
+                     "record_ms": statistics.median(d["record_ms"]),
                      "paper_ms": d["paper_ms"], "runs": len(d["compute_ms"])}
               for name, d in per_phase.items() if d["compute_ms"]}
     keys = ("failing_to_dead_ms", "dead_to_first_command_ms", "dead_to_accepted_ms")
@@ -244,7 +247,10 @@ async def _mavsdk(port: int, sizes: list[int], repeats: int) -> dict:
 def worker(kind: str, port: int, sizes: list[int], repeats: int) -> None:
     """One client in a process of its own (MAVSDK's threads would otherwise
     share our interpreter's GIL and slow the planner's client down)."""
-    result = asyncio.run((_ours if kind == "ours" else _mavsdk)(port, sizes, repeats))
+    from planner.runtime import event_loop
+    # ours on the loop the planner runs on; MAVSDK's asyncio wrapper on asyncio's
+    run = event_loop.run if kind == "ours" else asyncio.run
+    result = run((_ours if kind == "ours" else _mavsdk)(port, sizes, repeats))
     print("RESULT " + json.dumps(result), flush=True)
 
 
@@ -523,12 +529,13 @@ def growth_plot(points: list[dict], path: Path) -> None:
 def table(result: dict) -> str:
     lines = ["== phases of the paper's scenario (median of runs; speedup "
              f"{result['phases']['speedup']:g}) ==",
-             f"{'phase':<16}{'compute ms':>11}{'wall ms':>10}{'paper ms':>10}   aim: compute < "
-             f"{PHASE_AIM_COMPUTE_MS:g} ms, wall < {PHASE_AIM_WALL_MS:g} ms"]
+             f"{'phase':<16}{'compute ms':>11}{'record ms':>10}{'wall ms':>10}{'paper ms':>10}   aim: compute < "
+             f"{PHASE_AIM_COMPUTE_MS:g} ms, wall < {PHASE_AIM_WALL_MS:g} ms (record: the timeline's "
+             "terminal line and journal frames)"]
     for name, s in result["phases"]["phases"].items():
         ok = s["compute_ms"] < PHASE_AIM_COMPUTE_MS and s["wall_ms"] < PHASE_AIM_WALL_MS
-        lines.append(f"{name:<16}{s['compute_ms']:>11.3f}{s['wall_ms']:>10.2f}{s['paper_ms']:>10}   "
-                     f"{'met' if ok else 'MISSED'}")
+        lines.append(f"{name:<16}{s['compute_ms']:>11.3f}{s.get('record_ms', float('nan')):>10.3f}"
+                     f"{s['wall_ms']:>10.2f}{s['paper_ms']:>10}   {'met' if ok else 'MISSED'}")
     r = result["phases"]["replanning"]
     lines += ["", f"== replanning latency (wall, median of {r['runs']} runs; aim < {REPLAN_AIM_MS:g} ms "
                   "after detection) ==",
@@ -567,7 +574,8 @@ def table(result: dict) -> str:
     lines.append("growth with N (exponent b of ~N^b): " + ", ".join(f"{k} {v:.2f}" for k, v in g.items()))
     m = result["machine"]
     lines += ["", f"machine: {m['cpu']}, {m['cores_usable']} usable cores, Python {m['python']}, "
-                  f"numpy {m['numpy']}, pymavlink {m['pymavlink']}, load at start {m['loadavg_at_start']}, "
+                  f"numpy {m['numpy']}, pymavlink {m['pymavlink']}, planner loop {m.get('event_loop', '?')}, "
+                  f"load at start {m['loadavg_at_start']}, "
                   f"at end {[round(x, 2) for x in m.get('loadavg_at_end', [])]}"]
     return "\n".join(lines)
 
@@ -597,7 +605,8 @@ def main(argv: list[str] | None = None) -> int:
     if ns.worker:
         worker(ns.worker, ns.port, sizes, ns.repeats)
         return 0
-    result: dict = {"machine": machine()}
+    from planner.runtime.event_loop import loop_name
+    result: dict = {"machine": {**machine(), "event_loop": loop_name()}}
     t0 = time.monotonic()
     result["phases"] = bench_phases(ns.runs, ns.speedup)
     result["transfer"] = bench_transfer(sizes, ns.repeats)

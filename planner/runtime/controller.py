@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import time
 from dataclasses import dataclass, field, replace
 
 from ..allocation import Candidate, Job, allocate
@@ -30,6 +29,7 @@ from .crashes import describe, watch
 from .landing import FieldTower
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock, PhaseSample
+from .search_process import SearchProcess
 from .state import Aircraft, RunState, Task
 from .timeline import Timeline
 
@@ -43,13 +43,6 @@ BANK_LIMIT_DEG = 35.0     # planning assumption for the turn radius outside zone
 
 class RunError(MavcoopError):
     pass
-
-
-def _cpu_timed(fn, *args):
-    """fn(*args) and the CPU seconds this thread spent on it."""
-    t0 = time.thread_time()
-    result = fn(*args)
-    return result, time.thread_time() - t0
 
 
 @dataclass(frozen=True)
@@ -96,11 +89,12 @@ class MissionController:
         self.state = RunState(
             {a.name: Aircraft(a, planned_altitude=mission.cruise_altitude) for a in mission.aircraft},
             {t.name: Task(t) for t in mission.tasks}, timeline)
-        self.phases = PhaseClock()
+        self.phases = PhaseClock(recorded=lambda: timeline.recording)
         # TCAS on the wire (planner.runtime.avoidance); None when turned off
         self.avoidance = Avoidance(mission.tcas, hub, clock, timeline, self.telemetry,
                                    self.state.aircraft.values, self._here) if self.options.tcas else None
         self.uploads: list[UploadRecord] = []
+        self.search = SearchProcess()     # the route search, out of this process's GIL
         self.tracks: dict[str, list[tuple[float, float, float, float]]] = {
             a.name: [] for a in mission.aircraft}
         self._pending_events = sorted(self.options.events, key=lambda e: e.time)
@@ -176,7 +170,13 @@ class MissionController:
         # --max-duration bounds the whole run, waiting for the fleet and
         # launching it included, whatever the fleet's size.
         self._t_end = self.now() + self.options.max_duration
-        await self._wait_for_fleet()
+        if len(self.mission.tasks) > len(self.mission.aircraft):
+            await self.search.start()      # routes will be searched: import the search meanwhile
+        try:
+            await self._wait_for_fleet()
+        except BaseException:
+            await self.search.close()
+            raise
         tcas_task = self._spawn(self.avoidance.run()) if self.avoidance is not None else None
         self._spawn(self._initialise())
         for loop_task in self.hub.loops:
@@ -191,6 +191,7 @@ class MissionController:
             for t in list(self._background):
                 t.cancel()
             await asyncio.gather(*self._background, return_exceptions=True)
+            await self.search.close()
         if self._crash is not None:
             raise RunError(describe(*self._crash)) from self._crash[1]
 
@@ -304,7 +305,7 @@ class MissionController:
         v = self.vehicle(ac)
         airborne = v.airborne
         with self.phases.phase("initialisation") as sample:
-            with PhaseClock.computing(sample):
+            with self.phases.computing(sample):
                 plan = self.builder.standby(ac.spec, ac.profile, takeoff=not airborne)
             result = await self.upload(ac, plan)
             if not result.ok:
@@ -617,7 +618,7 @@ class MissionController:
             if not track or self.now() - track[-1][0] >= 0.5:
                 track.append((self.now(), v.x, v.y, v.alt))
         elif kind == "MISSION_ITEM_REACHED" and ac.task is not None and ac.plan is not None:
-            with self.phases.phase("executing") as sample, PhaseClock.computing(sample):
+            with self.phases.phase("executing") as sample, self.phases.computing(sample):
                 self._lane_progress(ac, msg.seq)
         elif kind == "MISSION_CURRENT" and ac.task is not None and ac.plan is not None:
             self._progress_from_current(ac, msg)
@@ -655,7 +656,7 @@ class MissionController:
         previous = self._last_current.get(ac.name)
         self._last_current[ac.name] = msg.seq
         if previous in ac.plan.lane_end_seq and previous < msg.seq <= previous + 2:
-            with self.phases.phase("executing") as sample, PhaseClock.computing(sample):
+            with self.phases.phase("executing") as sample, self.phases.computing(sample):
                 self._lane_progress(ac, previous)
 
     def _lane_progress(self, ac: Aircraft, seq: int) -> None:
@@ -696,19 +697,22 @@ class MissionController:
     def _lanes(self, task: Task, near: tuple[float, float] | None, speed: float) -> None:
         """Lay the task's lanes once: survey lanes from the corner nearest
         the aircraft given it, or one "lane" (the hover) for an inspection."""
+        if not task.lanes:
+            task.lanes = self._lay(task, near, speed)
+
+    def _lay(self, task: Task, near: tuple[float, float] | None, speed: float) -> list[Lane]:
+        """The lanes _lanes would lay (the laid ones once there are), not stored."""
         if task.lanes:
-            return
+            return task.lanes
         m = self.mission
         spec = task.spec
         if isinstance(spec, InspectTask):
             point = m.waypoint(spec.point).xy
-            task.lanes = [Lane(0, point, point)]
-            return
+            return [Lane(0, point, point)]
         # A fixed wing turns outside the zone; a multirotor turns in place.
         fixed_wing = spec.aircraft_type is AircraftType.FIXED_WING
         radius = turn_radius(speed, BANK_LIMIT_DEG) if fixed_wing else 0.0
-        task.lanes = polygon_lanes(m.zone(spec), spec.spacing, radius, start_near=near,
-                                   turn_radius=radius)
+        return polygon_lanes(m.zone(spec), spec.spacing, radius, start_near=near, turn_radius=radius)
 
     def _entry(self, task: Task) -> tuple[float, float]:
         """Where an aircraft must fly to work on the task: the start of the
@@ -733,9 +737,16 @@ class MissionController:
         if len(open_tasks) > len(idle):
             return await self._decide_routes(now, idle, open_tasks, sample)
         assignments = allocate(candidates, jobs, self.mission.priority_weight)
-        works = {t.name: self._work(t) for t in open_tasks}
+        # A fresh zone is swept from the corner nearest the aircraft given it:
+        # each is checked on the lanes it would fly, laid only if all pass.
+        lanes = {}
+        for a in assignments:
+            ac = self.state.aircraft[a.aircraft]
+            lanes[a.task] = self._lay(self.state.tasks[a.task], (self.vehicle(ac).x, self.vehicle(ac).y),
+                                      ac.spec.cruise_speed)
         if not all(one_task_feasible(self._router_vehicle(self.state.aircraft[a.aircraft]),
-                                     works[a.task]) for a in assignments):
+                                     self._work(self.state.tasks[a.task], lanes[a.task]))
+                   for a in assignments):
             # Some aircraft cannot finish its task with the reserve to get back:
             # the paper's greedy again, among the pairs its battery allows.
             return await self._decide_routes(now, idle, open_tasks, sample)
@@ -743,8 +754,7 @@ class MissionController:
         spare = [a for a in idle if a.name not in {x.aircraft for x in assignments}]
         for a in assignments:
             ac, task = self.state.aircraft[a.aircraft], self.state.tasks[a.task]
-            # A fresh zone is swept from the corner nearest the aircraft given it.
-            self._lanes(task, (self.vehicle(ac).x, self.vehicle(ac).y), ac.spec.cruise_speed)
+            task.lanes = lanes[a.task]
             shared = self._share_zone(now, task, ac, spare) if spare else []
             decisions += shared or [(ac, task, a.reason)]
         return decisions
@@ -801,20 +811,23 @@ class MissionController:
         first task; working aircraft take part from where their task ends,
         so the tasks planned after it wait for them.
 
-        The search runs in a worker thread: for a large fleet it takes
-        seconds, which must not stop the event loop reading telemetry and
-        running TCAS meanwhile. The phase's compute counts that thread's own
-        CPU time, not the wall time it shared with the loop."""
+        The search runs in a process of its own (search_process: in a
+        thread it shared the GIL and held the loop up to a second at 30
+        aircraft): for a large fleet it takes seconds, which must not stop
+        the event loop reading telemetry and running TCAS meanwhile. The
+        phase's compute counts that process's CPU time, not the wall time
+        the loop was free meanwhile."""
         m = self.mission
         busy = [a for a in self.state.aircraft.values()
                 if a.status is AircraftStatus.WORKING and a.task is not None]
         vehicles = [self._router_vehicle(ac) for ac in idle]
         vehicles += [self._router_vehicle(ac, self.state.tasks[ac.task].lanes[-1].end) for ac in busy]
         works = [self._work(t) for t in open_tasks]
-        waited, version = time.perf_counter(), self.state.version
-        plan, cpu = await asyncio.to_thread(_cpu_timed, plan_fleet, vehicles, works,
-                                            Objective(m.objective.value), m.priority_weight)
-        sample.compute += cpu - (time.perf_counter() - waited)
+        version = self.state.version
+        found = await self.search.call(plan_fleet, vehicles, works, Objective(m.objective.value),
+                                       m.priority_weight)
+        plan = found.value
+        sample.compute += found.cpu - found.waited
         self._changed_while_planning |= self.state.version != version
         routes = {name: route for name, route in plan.routes.items() if route}
         self.timeline.add(now, "plan", "planner",
@@ -859,10 +872,12 @@ class MissionController:
             return min(model, own)
         return model
 
-    def _work(self, task: Task) -> Work:
-        """A task as the router sees it: where it starts and ends, how long."""
+    def _work(self, task: Task, laid: list[Lane] | None = None) -> Work:
+        """A task as the router sees it: where it starts and ends, how long
+        (flown by `laid`, else by its lanes, else by an estimate)."""
         spec = task.spec
-        lanes = task.lanes[task.next_lane:] if task.lanes else None
+        laid = laid if laid is not None else task.lanes
+        lanes = laid[task.next_lane:] if laid else None
         if lanes is None and isinstance(spec, InspectTask):
             p = self.mission.waypoint(spec.point).xy
             lanes = [Lane(0, p, p)]
@@ -876,7 +891,7 @@ class MissionController:
 
     async def _allocate(self, now: float, phase: str) -> None:
         with self.phases.phase(phase) as sample:
-            with PhaseClock.computing(sample):
+            with self.phases.computing(sample):
                 self._changed_while_planning = False
                 plans = await self._commit(now, sample)
                 # something changed while the routes were searched: look again
@@ -959,7 +974,7 @@ class MissionController:
         UNALLOCATED, keeping the lanes already flown; then Algorithm 1 again."""
         self._death_pending.clear()
         with self.phases.phase("updating") as sample:
-            with PhaseClock.computing(sample):
+            with self.phases.computing(sample):
                 for task in self.state.tasks.values():
                     if task.status is TaskStatus.FAILED:
                         task.aircraft = None
