@@ -690,9 +690,13 @@ class Tcas:
                            manoeuvres: dict[int, _Manoeuvre], out: TcasDecision) -> None:
         """Two of a stack going the same way whose lower (descending) met the
         floor, or whose upper (climbing) met the ceiling, end less than ALIM
-        apart: the other one stops short, ALIM from it, when that is still on
-        its own side of where it is now (it backs off a little but does not
-        reverse); otherwise the pair is said to have no room."""
+        and the third apart (the margin every same-way pair of a stack aims
+        for, see _advise): the one at the edge has the farthest to go and its
+        altitude loop closes the last metres of that step slowly, so targets
+        merely ALIM apart leave less than ALIM when they meet. The other one
+        stops short, ALIM and the third from it (else ALIM), when that is
+        still on its own side of where it is now (it backs off a little but
+        does not reverse); otherwise, short of ALIM, the pair has no room."""
         alim = self.s.alim
         for _ in range(len(manoeuvres)):
             moved = False
@@ -701,16 +705,22 @@ class Tcas:
                 if su != sl or su == 0 or upper not in manoeuvres or lower not in manoeuvres:
                     continue
                 tu, tl = manoeuvres[upper].target, manoeuvres[lower].target
-                if tu - tl >= alim - 1e-6:
+                if tu - tl >= alim * (1 + BEYOND) - 1e-6:
                     continue
-                mover, need = (upper, tl + alim) if su < 0 else (lower, tu - alim)
-                here = alt.get(mover)
-                if here is None or (need - here) * su < -1e-6 or not (
-                        self.s.min_altitude <= need <= self.s.max_altitude):
-                    key = (min(upper, lower), max(upper, lower))
-                    if key not in out.no_room:
-                        out.no_room.append(key)
+                mover, here = (upper, alt.get(upper)) if su < 0 else (lower, alt.get(lower))
+                for gap in (alim * (1 + BEYOND), alim):
+                    need = tl + gap if su < 0 else tu - gap
+                    if here is not None and (need - here) * su >= -1e-6 and (
+                            self.s.min_altitude <= need <= self.s.max_altitude):
+                        break
+                else:
+                    if tu - tl < alim - 1e-6:
+                        key = (min(upper, lower), max(upper, lower))
+                        if key not in out.no_room:
+                            out.no_room.append(key)
                     continue
+                if (need - (tu if su < 0 else tl)) * su >= -1e-6:
+                    continue     # the fallback (ALIM) is no better than what it has
                 manoeuvres[mover] = replace(manoeuvres[mover], target=float(need))
                 a = out.advisories[mover]
                 out.advisories[mover] = ResolutionAdvisory(mover, a.sense, float(need), a.intruder, a.tau)

@@ -506,6 +506,25 @@ def test_stacks_converging_at_once_keep_alim_as_the_encounter_script_flies_them(
     check_properties(flyers, losses, decisions, two=True, stacks=n > 3)
 
 
+
+@settings(max_examples=EXAMPLES, deadline=None)
+# scripts/tcas_encounters --seed 2, encounter 38 (converging-4 at the lowest base, 50 m): the
+# lower two descended to the 20 m floor and 35 m, ALIM apart at their targets; the altitude
+# loop had not closed the last metres to the floor when they met (11.8 m within DMOD)
+@example(n=4, base=50.0, headings=[-0.38, 5.19, 5.64, 8.74, 0.0], dzs=[-2.03, -2.8, -2.36, 1.03, 0.0],
+         miss=3.88, ceiling=False)
+@given(n=st.integers(3, 4), base=st.floats(44, 52), headings=st.lists(st.floats(-10, 10), min_size=5, max_size=5),
+       dzs=st.lists(st.floats(-3, 3), min_size=5, max_size=5), miss=st.floats(0, 5), ceiling=st.booleans())
+def test_stacks_converging_at_once_near_the_floor_or_ceiling_keep_alim(n, base, headings, dzs, miss, ceiling):
+    if ceiling:   # the same height under the ceiling (150 m): the upper half climbs into it
+        base, dzs = S.max_altitude - (base - S.min_altitude), [-dz for dz in dzs]
+    flyers = converging(n, 15.0, headings, dzs, miss, base=base)
+    # short of room: the outermost of the stack cannot go two steps of ALIM and a third
+    room = S.max_altitude - max(f.z for f in flyers) if ceiling else min(f.z for f in flyers) - S.min_altitude
+    assert room < 2 * S.alim * (1 + 1 / 3)
+    losses, decisions = fly(flyers, 90.0)
+    check_properties(flyers, losses, decisions, two=True, stacks=n > 3)
+
 # -- one climbing or descending through the other's level -------------------------------
 # The built-in vehicles (sitl/physics, sitl/autopilot/nav.py): fixed wing 15 m/s,
 # climb and sink 5 m/s, 3 m/s^2, altitude loop 0.4/s; multirotor 10 m/s, up 2.5 m/s,
