@@ -28,6 +28,7 @@ from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, r
 from .avoidance import AdvisoryRecord, Avoidance
 from .crashes import describe, watch
 from .landing import FieldTower
+from .lost_link import deconflicted_altitude, passes_near
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock, PhaseSample
 from .state import Aircraft, RunState, Task
@@ -915,9 +916,48 @@ class MissionController:
             return wp.alt if wp.alt > 0 else self.mission.cruise_altitude
         return self.mission.cruise_altitude
 
+    def _lost_in_flight(self, now: float, b: Aircraft) -> bool:
+        """DEAD for a silent link, still unheard, and in the air when last
+        heard: it may still be flying where nobody can see it."""
+        v = self.vehicle(b)
+        return (b.status is AircraftStatus.DEAD and b.death is not None
+                and b.death_reason.startswith("no heartbeat") and v.airborne
+                and link_lost(now, v, self.mission.heartbeat_timeout))
+
+    def _clear_altitude(self, ac: Aircraft, task: Task) -> float:
+        """The task's altitude, or one 2 x ALIM (TCAS's alert height) clear of
+        the last altitude of every lost-link aircraft whose task this is or
+        whose last position the mission passes within the distance it flies
+        in a heartbeat timeout (planner.runtime.lost_link). Kept to the end of
+        the task: simpler than a second upload, and TCAS sees both once the
+        lost one is heard again."""
+        alt = self._task_altitude(task)
+        now, t = self.now(), self.mission.tcas
+        v = self.vehicle(ac)
+        path = [(v.x, v.y)] + [p for lane in task.lanes[task.next_lane:] for p in (lane.start, lane.end)]
+        lost = [b for b in self.state.aircraft.values() if b is not ac and self._lost_in_flight(now, b)
+                and (b.name in task.flown_by or passes_near(
+                    path, b.death[:2], b.spec.cruise_speed * self.mission.heartbeat_timeout + t.dmod))]
+        if not lost:
+            return alt
+        chosen = deconflicted_altitude(alt, [b.death[2] for b in lost], max(2 * t.alim, t.zthr),
+                                       t.min_altitude, t.max_altitude,
+                                       may_descend=isinstance(task.spec, InspectTask))
+        seen = ", ".join(f"{b.name} (last heard at {b.death[2]:.0f} m)" for b in lost)
+        if chosen is None:
+            self.timeline.add(now, "airspace", ac.name,
+                              f"{task.name} at {alt:.0f} m, TCAS only: no altitude within "
+                              f"{t.min_altitude:.0f}-{t.max_altitude:.0f} m is clear of {seen}")
+            return alt
+        if chosen != alt:
+            self.timeline.add(now, "airspace", ac.name,
+                              f"{task.name} at {chosen:.0f} m, not {alt:.0f} m: clear of {seen}, "
+                              f"whose link is lost and who may still fly there unseen")
+        return chosen
+
     def _plan_task(self, ac: Aircraft, task: Task) -> PlannedMission:
         assert ac.profile is not None
-        alt = self._task_altitude(task)
+        alt = self._clear_altitude(ac, task)
         if isinstance(task.spec, InspectTask):
             return self.builder.inspect(ac.spec, ac.profile, task.lanes[0].start, alt,
                                         task.spec.duration)
@@ -931,7 +971,7 @@ class MissionController:
         failure = None if result.ok else f"mission upload: {result.detail}"
         if failure is None:
             ac.plan = plan
-            ac.planned_altitude = self._task_altitude(task)
+            ac.planned_altitude = plan.altitude
             if self.avoidance is not None:
                 self.avoidance.mission_changed(ac.spec.sysid)
             failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))

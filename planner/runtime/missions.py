@@ -21,6 +21,7 @@ class PlannedMission:
     loiter_seq: int                    # the standby circle
     lane_end_seq: dict[int, int] = field(default_factory=dict)   # seq -> lane index
     first_seq: int = 1
+    altitude: float = 0.0              # a task's flight altitude (TCAS brings it back there)
 
     def __len__(self) -> int:
         return len(self.items)
@@ -53,11 +54,11 @@ class MissionBuilder:
         return items
 
     def _wrap(self, profile: AutopilotProfile, body: list[MissionItem],
-              loiter_index: int, lane_ends: dict[int, int]) -> PlannedMission:
+              loiter_index: int, lane_ends: dict[int, int], altitude: float = 0.0) -> PlannedMission:
         items = profile.wrap_mission(self.home_item(), body)
         offset = profile.first_item()
         return PlannedMission(tuple(items), loiter_index + offset,
-                              {i + offset: lane for i, lane in lane_ends.items()}, offset)
+                              {i + offset: lane for i, lane in lane_ends.items()}, offset, altitude)
 
     def standby(self, spec: AircraftSpec, profile: AutopilotProfile,
                 takeoff: bool) -> PlannedMission:
@@ -77,7 +78,7 @@ class MissionBuilder:
         lane_ends = {1: 0}
         loiter_index = len(body)
         body += self._standby_and_landing(spec)
-        return self._wrap(profile, body, loiter_index, lane_ends)
+        return self._wrap(profile, body, loiter_index, lane_ends, altitude)
 
     def survey(self, spec: AircraftSpec, profile: AutopilotProfile, lanes: list[Lane],
                from_lane: int, altitude: float) -> PlannedMission:
@@ -89,4 +90,4 @@ class MissionBuilder:
             body.append(self._at(MAV.MAV_CMD_NAV_WAYPOINT, *lane.end, altitude))
         loiter_index = len(body)
         body += self._standby_and_landing(spec)
-        return self._wrap(profile, body, loiter_index, lane_ends)
+        return self._wrap(profile, body, loiter_index, lane_ends, altitude)

@@ -1,0 +1,62 @@
+"""Airspace kept for an aircraft the planner can no longer hear (pure).
+
+An aircraft declared DEAD because its link went silent may still be flying:
+ArduCopter (FS_GCS_ENABLE), ArduPlane (FS_GCS_ENABL) and PX4 (NAV_DLL_ACT)
+all ship with the GCS failsafe off, so it flies on with its mission; with
+the failsafe on it returns home at about its altitude. TCAS cannot steer
+what it cannot hear, so whoever takes its task over, or is sent through
+where it was last seen, flies at an altitude clear of the one it last
+reported, until it is heard again (the soak, seed 100071: a replacement on
+the same lanes at the same altitude met it 6 m apart as its link came back).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+
+Point = tuple[float, float]
+
+
+def deconflicted_altitude(altitude: float, reserved: Iterable[float], separation: float,
+                          floor: float, ceiling: float, may_descend: bool) -> float | None:
+    """The altitude to fly a task planned at `altitude`, at least
+    `separation` from every reserved altitude, within [floor, ceiling].
+
+    `altitude` itself when it is clear; else the lowest clear one above it
+    (a survey flown higher keeps its lanes and only widens each lane's
+    footprint: more overlap, no gap); else, when `may_descend` (not for a
+    survey: a lower footprint would leave gaps between lanes spaced for
+    this altitude), the highest clear one below it. None when nothing in
+    the band is clear."""
+    held = sorted(reserved)
+    eps = 1e-6
+
+    def clear(z: float) -> bool:
+        return floor - eps <= z <= ceiling + eps and all(abs(z - r) >= separation - eps for r in held)
+
+    if clear(altitude):
+        return altitude
+    up = sorted(z for z in (r + separation for r in held) if z > altitude and clear(z))
+    if up:
+        return up[0]
+    if may_descend:
+        down = sorted((z for z in (r - separation for r in held) if z < altitude and clear(z)),
+                      reverse=True)
+        if down:
+            return down[0]
+    return None
+
+
+def passes_near(path: Sequence[Point], point: Point, radius: float) -> bool:
+    """Whether the polyline `path` (one point: a hover) comes within
+    `radius` of `point` (horizontal metres)."""
+    if len(path) == 1:
+        return math.hypot(path[0][0] - point[0], path[0][1] - point[1]) < radius
+    return any(_segment_distance(a, b, point) < radius for a, b in zip(path, path[1:]))
+
+
+def _segment_distance(a: Point, b: Point, p: Point) -> float:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    length2 = dx * dx + dy * dy
+    t = 0.0 if length2 == 0 else max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / length2))
+    return math.hypot(a[0] + t * dx - p[0], a[1] + t * dy - p[1])
