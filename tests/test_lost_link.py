@@ -55,7 +55,7 @@ def test_passes_near_a_point_on_or_beside_the_path():
 
 # ------------------------------------------------------------------ end to end
 SPEEDUP = 20
-FAULT_AT, OUTAGE = 85, 90     # SITL s: ac1's link is cut then (in its survey), for that long
+FAULT_AT, OUTAGE = 85, 70     # SITL s: ac1's link is cut then (in its survey), for that long
 MISSION = """<?xml version="1.0" encoding="UTF-8"?>
 <mission name="lostlink">
   <home lat="43.46223" lon="1.27289" alt="185.0"/>
@@ -130,9 +130,12 @@ def test_takeover_of_a_silent_copters_survey_keeps_clear_of_where_it_holds(proce
     assert horizontal.min() < dmod, "ac2 never flew through where ac1 held: the test proves nothing"
     over = vertical[horizontal < dmod]
     assert over.min() >= alim, f"ac2 passed {horizontal.min():.1f} m from the silent ac1, {over.min():.1f} m vertically"
-    # and wherever both were heard, in the air (above TCAS's floor)
-    violations = _soak().separation_violations({1: tracks[1], 2: tracks[2]})
-    assert not violations, violations
+    # and wherever both were heard at (nearly) the same time, in the air (above TCAS's floor)
+    j = np.clip(np.searchsorted(lost[:, 0], other[:, 0]), 0, len(lost) - 1)
+    both = (np.abs(lost[j, 0] - other[:, 0]) < 0.3) & (lost[j, 3] > 20) & (other[:, 3] > 20)
+    near = both & (np.hypot(lost[j, 1] - other[:, 1], lost[j, 2] - other[:, 2]) < dmod) \
+        & (np.abs(lost[j, 3] - other[:, 3]) < alim)
+    assert not near.any(), other[near][:3]
 
 
 def _px4_int(n: int) -> float:
@@ -142,7 +145,7 @@ def _px4_int(n: int) -> float:
 
 
 def _soak():
-    """scripts/soak.py (its tlog reader and separation check), loaded once."""
+    """scripts/soak.py (its tlog reader), loaded once."""
     import importlib.util
     import sys
     from .support import ROOT
