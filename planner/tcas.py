@@ -14,8 +14,10 @@ closest approach with both answering (a delay, then acceleration to their
 climb or sink rate, from the vertical speeds they report); the one already
 higher goes up (non-crossing) when that gives ALIM or more than crossing,
 otherwise they cross (a climber too close below to level off keeps its
-climb); at equal altitude the orientation that gives more, then the higher
-sysid goes up (the lower descends, as in Paparazzi). One in its takeoff
+climb); a late pair whose members already fly opposite senses for others
+keeps those when that gives ALIM or no less (neither may reverse); at
+equal altitude the orientation that gives more, then the higher sysid
+goes up (the lower descends, as in Paparazzi). One in its takeoff
 climb (MAV_LANDED_STATE_TAKEOFF) cannot follow an advisory (ArduPlane's
 NAV_TAKEOFF climbs to its altitude): it is not called non-compliant, the
 worse end of its path (staying, or keeping its climb) is assumed, and a pair
@@ -353,7 +355,9 @@ class Tcas:
         both aircraft answering (`_response`). The one higher now goes up
         (the non-crossing sense) when that gives ALIM or at least as much as
         crossing; otherwise they cross (one climbing fast from well below,
-        too close to stop, keeps its climb). At equal altitude the sense that
+        too close to stop, keeps its climb). Two already flying opposite
+        senses for other conflicts keep them if that gives ALIM or no less
+        (neither may reverse). At equal altitude the sense that
         gives more, then the one already climbing (or the other of one
         already descending) for its other conflicts, else the higher sysid."""
         # One already below the other through a chain of pairs in resolution
@@ -380,6 +384,16 @@ class Tcas:
             return min(ends) if sense > 0 else max(ends)
 
         up_a, up_b = at(a, +1) - at(b, -1), at(b, +1) - at(a, -1)
+        # Both already flying complementary senses for other conflicts (a late
+        # joiner): keep them, as TCAS II keeps an existing sense rather than
+        # reverse it, when that orientation gives ALIM or no less than the
+        # other. The other would ask each to reverse, which neither may: both
+        # would hold and the pair have no room.
+        ca, cb = (self._committed(x) for x in (a, b))
+        if ca * cb < 0:
+            kept, other = (up_a, up_b) if ca > 0 else (up_b, up_a)
+            if kept >= self.s.alim or kept >= other:
+                return a if ca > 0 else b
         dz = alt[b] - alt[a]
         if abs(dz) >= CO_ALTITUDE:
             higher, kept, crossing = (b, up_b, up_a) if dz > 0 else (a, up_a, up_b)
@@ -456,6 +470,12 @@ class Tcas:
         if goal is not None and (goal - self._alt[x]) * self._vz[x] > 0:
             z = min(z, goal) if self._vz[x] > 0 else max(z, goal)
         return z
+
+    def _committed(self, x: int) -> int:
+        """The sense x moves with in its resolution, kept through a hold
+        between (what `may` in _senses will not let it reverse); 0 if none."""
+        man = self.manoeuvres.get(x)
+        return 0 if man is None else (man.sense or man.committed)
 
     @staticmethod
     def _sense_now(sysid: int, pairs: dict[tuple[int, int], _Pair]) -> int:
@@ -551,8 +571,7 @@ class Tcas:
         def may(x: int, sense: int) -> bool:
             """Whether x may go `sense` without reversing the sense it has
             moved with in this resolution (a hold between does not reset it)."""
-            man = self.manoeuvres.get(x)
-            return man is None or (man.sense or man.committed) * sense >= 0 or x in self._reversing
+            return self._committed(x) * sense >= 0 or x in self._reversing
 
         def goes_with(x: int, sense: int, side: dict[int, set[int]]) -> bool:
             """Whether all of x's partners beyond it on that side go `sense`,

@@ -418,6 +418,9 @@ def test_the_closed_loop_encounter_is_real_without_tcas():
 @example(n=5, radius=222.0, alts=[70.0] * 5, speeds=[10.0, 10.0, 12.0, 12.0, 16.0], spin=0.0)
 # found exploring: a descender weakened to hold above the middle of its stack, both holding
 @example(n=5, radius=200.0, alts=[70.0] * 5, speeds=[10.0, 10.0, 10.0, 11.0, 10.0], spin=0.0)
+# found exploring: a late pair (4, 5) crossing each other's level, 4 already climbing and 5
+# descending for other conflicts, was oriented the other way round; neither may reverse, both held
+@example(n=5, radius=355.0, alts=[70.0, 72.0, 72.0, 70.0, 71.0], speeds=[15.5, 11.0, 14.0, 10.0, 12.5], spin=0.0)
 @given(n=st.integers(3, 5), radius=st.floats(200, 400), alts=st.lists(st.floats(70, 90), min_size=5, max_size=5),
        speeds=st.lists(st.floats(10, 20), min_size=5, max_size=5), spin=st.floats(0, 360))
 def test_converging_fleets_keep_complementary_senses_and_return(n, radius, alts, speeds, spin):
