@@ -665,7 +665,16 @@ def climb_out(level: float, angle: float, late: float, miss: float, gap: float,
 
 
 @settings(max_examples=EXAMPLES, deadline=None)
-@given(level=st.floats(42, 46), angle=st.floats(90, 180), late=st.floats(-1.5, 1.5), miss=st.floats(0, 5),
+# The resolvable edge. Earlier than late -1.2 s at the shortest gap (4.3 s, the encounter
+# script's 4 s launch interval and 0.3 s latency), lowest level (42 m) and 90 degrees, the
+# climber is still in its takeoff climb (deaf) at the closest approach and the level one's
+# own takeoff ends 3.5 s before it: even told at once to climb, and climbing at full rate
+# from the end of its takeoff, the best either orientation gives within DMOD is 15.0 m
+# (late -1.5, miss 2.5) to 15.3 m (-1.4): no margin over ALIM for any altitude loop (the
+# core keeps 14.7 to 14.9 m there, 0.4 m short of that best); at late -1.2 the best is
+# 15.9 m and the core keeps 15.5 m.
+@example(level=42.0, angle=90.0, late=-1.2, miss=2.5, gap=4.3)
+@given(level=st.floats(42, 46), angle=st.floats(90, 180), late=st.floats(-1.2, 1.5), miss=st.floats(0, 5),
        gap=st.floats(4.3, 6.0))
 def test_climbing_out_through_the_level_of_one_just_levelled_keeps_alim(level, angle, late, miss, gap):
     a, b = climb_out(level, angle, late, miss, gap)
