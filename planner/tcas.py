@@ -647,18 +647,20 @@ class Tcas:
                     or its altitude if it holds, either a third of ALIM
                     farther (we make that separation alone, and an altitude
                     loop closes the last metres of a step slowly: aiming past
-                    the bare ALIM gets ALIM sooner), else where it is now."""
-                    if senses.get(j) == sense and j in targets:
-                        return targets[j] + sense * s.alim * BEYOND
-                    if j in alt and senses.get(j) == 0:
-                        return alt[j] + sense * s.alim * BEYOND
-                    if j in self._bound:
+                    the bare ALIM gets ALIM sooner), else where it is now.
+                    One climbing out flies its own path whatever sense it
+                    was given (a hold at the floor, say): that comes first."""
+                    if j in self._bound and j in alt:
                         # climbing out, deaf to its advisory: anywhere from here
                         # to its own path's altitude when they meet
                         tau = self.pairs[(min(x, j), max(x, j))].tau
                         # (and the third: we make all of the separation alone)
                         ends = (alt[j], self._own_path(j, min(max(tau, 0.0), s.tau_ta)))
                         return (max(ends) if sense > 0 else min(ends)) + sense * s.alim * BEYOND
+                    if senses.get(j) == sense and j in targets:
+                        return targets[j] + sense * s.alim * BEYOND
+                    if j in alt and senses.get(j) == 0:
+                        return alt[j] + sense * s.alim * BEYOND
                     return alt.get(j)
 
                 if sense > 0:

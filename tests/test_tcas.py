@@ -685,6 +685,18 @@ def test_climbing_out_through_the_level_of_one_just_levelled_keeps_alim(level, a
     check_properties([a, b], losses, decisions, two=True)
 
 
+def test_the_target_over_one_climbing_out_clears_its_climb_even_when_it_is_told_to_hold():
+    # 2 is in its takeoff climb (deaf) at 5 m/s just above the 20 m floor, so
+    # it has no room to descend and is told to hold; 1, level 14.5 m above,
+    # climbs over it. 2 keeps climbing whatever it is told: 1's target must
+    # clear where 2's climb puts it at the closest approach, not where it is.
+    tr = [Track(1, (-60, 0, 35.0), (15, 0, 0), 0.1, 35.0),
+          Track(2, (60, 0, 20.5), (-15, 0, 5.0), 0.1, 100.0, follows=False)]
+    d = Tcas(S).step(0.0, tr)
+    assert senses(d) == {1: +1, 2: 0}
+    tau = (120 ** 2 - S.dmod ** 2) / (120 * 30)       # modified tau, head-on at 30 m/s
+    assert d.advisories[1].target_altitude >= 20.5 + 5.0 * tau + S.alim
+
 def test_a_late_joiner_holds_between_two_that_meet_sooner_and_they_part_around_it():
     # 1 and 3 (19 and 18.3 m/s) meet 4.6 s after the first RA, 0.2 m apart in
     # altitude; 2 (10.6 m/s, 2 m below both) joins them 5 s later. Stacked by
