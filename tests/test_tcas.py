@@ -418,6 +418,9 @@ def test_the_closed_loop_encounter_is_real_without_tcas():
 @example(n=5, radius=222.0, alts=[70.0] * 5, speeds=[10.0, 10.0, 12.0, 12.0, 16.0], spin=0.0)
 # found exploring: a descender weakened to hold above the middle of its stack, both holding
 @example(n=5, radius=200.0, alts=[70.0] * 5, speeds=[10.0, 10.0, 10.0, 11.0, 10.0], spin=0.0)
+# found exploring: a late pair (4, 5) crossing each other's level, 4 already climbing and 5
+# descending for other conflicts, was oriented the other way round; neither may reverse, both held
+@example(n=5, radius=355.0, alts=[70.0, 72.0, 72.0, 70.0, 71.0], speeds=[15.5, 11.0, 14.0, 10.0, 12.5], spin=0.0)
 @given(n=st.integers(3, 5), radius=st.floats(200, 400), alts=st.lists(st.floats(70, 90), min_size=5, max_size=5),
        speeds=st.lists(st.floats(10, 20), min_size=5, max_size=5), spin=st.floats(0, 360))
 def test_converging_fleets_keep_complementary_senses_and_return(n, radius, alts, speeds, spin):
@@ -662,7 +665,16 @@ def climb_out(level: float, angle: float, late: float, miss: float, gap: float,
 
 
 @settings(max_examples=EXAMPLES, deadline=None)
-@given(level=st.floats(42, 46), angle=st.floats(90, 180), late=st.floats(-1.5, 1.5), miss=st.floats(0, 5),
+# The resolvable edge. Earlier than late -1.2 s at the shortest gap (4.3 s, the encounter
+# script's 4 s launch interval and 0.3 s latency), lowest level (42 m) and 90 degrees, the
+# climber is still in its takeoff climb (deaf) at the closest approach and the level one's
+# own takeoff ends 3.5 s before it: even told at once to climb, and climbing at full rate
+# from the end of its takeoff, the best either orientation gives within DMOD is 15.0 m
+# (late -1.5, miss 2.5) to 15.3 m (-1.4): no margin over ALIM for any altitude loop (the
+# core keeps 14.7 to 14.9 m there, 0.4 m short of that best); at late -1.2 the best is
+# 15.9 m and the core keeps 15.5 m.
+@example(level=42.0, angle=90.0, late=-1.2, miss=2.5, gap=4.3)
+@given(level=st.floats(42, 46), angle=st.floats(90, 180), late=st.floats(-1.2, 1.5), miss=st.floats(0, 5),
        gap=st.floats(4.3, 6.0))
 def test_climbing_out_through_the_level_of_one_just_levelled_keeps_alim(level, angle, late, miss, gap):
     a, b = climb_out(level, angle, late, miss, gap)
@@ -672,6 +684,18 @@ def test_climbing_out_through_the_level_of_one_just_levelled_keeps_alim(level, a
     losses, decisions = fly([a, b], 60.0)
     check_properties([a, b], losses, decisions, two=True)
 
+
+def test_the_target_over_one_climbing_out_clears_its_climb_even_when_it_is_told_to_hold():
+    # 2 is in its takeoff climb (deaf) at 5 m/s just above the 20 m floor, so
+    # it has no room to descend and is told to hold; 1, level 14.5 m above,
+    # climbs over it. 2 keeps climbing whatever it is told: 1's target must
+    # clear where 2's climb puts it at the closest approach, not where it is.
+    tr = [Track(1, (-60, 0, 35.0), (15, 0, 0), 0.1, 35.0),
+          Track(2, (60, 0, 20.5), (-15, 0, 5.0), 0.1, 100.0, follows=False)]
+    d = Tcas(S).step(0.0, tr)
+    assert senses(d) == {1: +1, 2: 0}
+    tau = (120 ** 2 - S.dmod ** 2) / (120 * 30)       # modified tau, head-on at 30 m/s
+    assert d.advisories[1].target_altitude >= 20.5 + 5.0 * tau + S.alim
 
 def test_a_late_joiner_holds_between_two_that_meet_sooner_and_they_part_around_it():
     # 1 and 3 (19 and 18.3 m/s) meet 4.6 s after the first RA, 0.2 m apart in
