@@ -292,7 +292,10 @@ class MissionController:
         cleanly): try again a few times, then count the aircraft out, so
         the run does not wait for it forever."""
         for attempt in range(1, LAUNCH_ATTEMPTS + 1):
-            if ac.status is AircraftStatus.DEAD:
+            if ac.status is not AircraftStatus.UNSTARTED:
+                # DEAD, or seen circling its standby point: then the launch
+                # worked and only its acknowledgements were lost; a second
+                # standby upload now would race the first task's (seed 100013)
                 return
             if await self._launch(ac):
                 return
@@ -301,7 +304,15 @@ class MissionController:
         self._declare_dead(self.now(), ac, f"launch failed {LAUNCH_ATTEMPTS} times")
 
     async def _launch(self, ac: Aircraft) -> bool:
-        """Upload the standby mission and start it; True when accepted."""
+        """Upload the standby mission and start it; True when accepted.
+        The aircraft is not idle meanwhile (Aircraft.launching)."""
+        ac.launching = True
+        try:
+            return await self._launch_once(ac)
+        finally:
+            ac.launching = False
+
+    async def _launch_once(self, ac: Aircraft) -> bool:
         assert ac.profile is not None
         v = self.vehicle(ac)
         airborne = v.airborne

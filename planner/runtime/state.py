@@ -31,6 +31,10 @@ class Aircraft:
     # DEAD, told to land, circling at its holding altitude until the
     # approach is free (planner.landings); planned_altitude is that altitude
     holding: bool = False
+    # the planner's own launch (standby upload and start commands) is in
+    # flight: not to be given a task until it has ended, or the launch's
+    # late commands would land on the task's mission (the soak, seed 100013)
+    launching: bool = False
 
     @property
     def name(self) -> str:
@@ -38,7 +42,7 @@ class Aircraft:
 
     @property
     def idle(self) -> bool:
-        return self.status is AircraftStatus.ALIVE and self.task is None
+        return self.status is AircraftStatus.ALIVE and self.task is None and not self.launching
 
 
 @dataclass
