@@ -619,6 +619,21 @@ def _median(xs: list[float]) -> float:
     return xs[len(xs) // 2] if xs else 0.0
 
 
+def scenario_seeds(seed: int, count: int, only: str | None) -> list[int]:
+    """The scenario seeds a run flies: `count` of them from `seed`, or the
+    ones named in `only` (as a run prints them, e.g. "100013,100168"), so a
+    scenario that failed can be flown again by itself."""
+    if only is None:
+        return [seed * 100_000 + i for i in range(count)]
+    try:
+        seeds = [int(x) for x in only.split(",") if x.strip()]
+    except ValueError:
+        raise ValueError(f"--only {only!r}: scenario seeds are integers, comma-separated") from None
+    if not seeds:
+        raise ValueError("--only: no scenario seed given")
+    return seeds
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/soak", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenarios", type=int, default=200)
@@ -630,7 +645,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="short scenarios (the test suite's)")
     ap.add_argument("--keep", type=Path, default=None, help="keep every scenario's files here")
     ap.add_argument("--json", type=Path, default=ROOT / "out" / "soak.json")
+    ap.add_argument("--only", default=None, metavar="SEED,...",
+                    help="fly only these scenario seeds (as a run prints them) instead of --scenarios")
     ns = ap.parse_args(argv)
+    try:
+        seeds = scenario_seeds(ns.seed, ns.scenarios, ns.only)
+    except ValueError as exc:
+        ap.error(str(exc))
     if ns.scenarios < 1 or ns.jobs < 1 or not 1 <= ns.speedup <= 100:
         ap.error("--scenarios and --jobs must be >= 1, --speedup within 1..100")
     if ns.jobs > blocks_available():
@@ -638,7 +659,7 @@ def main(argv: list[str] | None = None) -> int:
     host = machine()
     t0 = time.monotonic()
     own_rss = [rss_kb(os.getpid())]
-    scenarios = [generate(ns.seed * 100_000 + i, ns.quick) for i in range(ns.scenarios)]
+    scenarios = [generate(s, ns.quick) for s in seeds]
     tmp = tempfile.TemporaryDirectory(prefix="soak-") if ns.keep is None else None
     base = Path(tmp.name) if tmp is not None else ns.keep
     results = []

@@ -102,6 +102,16 @@ def test_generated_scenarios_are_valid_and_seeded(tmp_path):
         assert all(any(mission.can_do(a, t) for a in mission.aircraft) for t in mission.tasks)
 
 
+def test_a_failed_scenario_can_be_flown_again_by_its_seed():
+    assert soak.scenario_seeds(1, 3, None) == [100000, 100001, 100002]
+    assert soak.scenario_seeds(1, 200, "100013,100168") == [100013, 100168]
+    assert soak.generate(soak.scenario_seeds(1, 200, "100013")[0]).xml == soak.generate(100013).xml
+    proc = subprocess.run([sys.executable, "scripts/soak.py", "--only", "100013,x"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "--only '100013,x': scenario seeds are integers" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
 def test_short_soak_passes_every_invariant(tmp_path):
     out = tmp_path / "soak.json"
     proc = subprocess.run([sys.executable, "scripts/soak.py", "--scenarios", "3", "--quick",
