@@ -24,7 +24,8 @@ from .wire import MAV
 
 ACK_TIMEOUT = 0.5     # mission seconds before a PARAM_SET / READ is sent again
 QUIET_TIMEOUT = 1.0   # mission seconds of silence before missing indices are asked for
-# Give up after GIVE_UP without progress and at least MAX_RETRIES resends
+# Give up after GIVE_UP without progress and at least MAX_RETRIES resends since
+# that progress
 # (not after N resends alone: at 30 % loss each way half the round trips
 # fail, and a full list has hundreds; nor after the time alone: at a high
 # speedup the hub's wall-time floor on resends leaves few in GIVE_UP).
@@ -148,6 +149,7 @@ class ParamList(_ParamTransaction):
         if 0 <= p.index < (self.count or 0) and p.index not in self.by_index:
             self.by_index[p.index] = p
             self.progress_at = now
+            self.retries = 0   # resends since the last progress are what count
         self.deadline = now + QUIET_TIMEOUT   # the stream is alive
         if not self._missing():
             params = {q.name: q for q in self.by_index.values()}
