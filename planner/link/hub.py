@@ -352,7 +352,29 @@ class Hub:
         self._track(txn, fut)
         self._send_all(txn.target_system, txn.start(self.clock.now()))
         self._reap()
-        return await fut
+        try:
+            return await fut
+        except asyncio.CancelledError:
+            self.cancel(txn, "its caller was cancelled")
+            raise
+
+    def cancel(self, txn: Transaction, why: str) -> None:
+        """Stop a transaction in flight: it is no longer ticked nor offered
+        messages, and one that can tell its vehicle (a mission transfer's
+        MISSION_ACK CANCELLED) does. Left running, a cancelled caller's
+        upload went on unseen and could complete (or stop half-way) with
+        nobody to record it."""
+        if not txn.done:
+            stop = getattr(txn, "cancel", None)
+            if stop is not None:
+                self._send_all(txn.target_system, stop(self.clock.now(), why))
+        self._active = [(t, f) for t, f in self._active if t is not txn]
+        self._last_sent.pop(id(txn), None)
+        mine = self._by_target.get(txn.target_system)
+        if mine is not None and txn in mine:
+            mine.remove(txn)
+            if not mine:
+                del self._by_target[txn.target_system]
 
     def _track(self, txn: Transaction, fut: asyncio.Future) -> None:
         """Hold `txn` in flight: ticked, offered its vehicle's messages, and

@@ -30,6 +30,7 @@ class TransferResult(enum.Enum):
     SUCCESS = "success"
     REJECTED = "rejected"    # the vehicle answered with an error ACK
     TIMEOUT = "timeout"      # no answer after every retry
+    CANCELLED = "cancelled"  # the planner gave the transfer up (its caller was cancelled)
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,18 @@ class _Transaction:
     def _ack(self, result: int):
         return MAV.MAVLink_mission_ack_message(
             self.target_system, self.target_component, result, self.mission_type)
+
+    def cancel(self, now: float, why: str) -> list:
+        """Give the transfer up, as QGroundControl and MAVSDK do: end it with
+        a CANCELLED outcome and return the MISSION_ACK
+        MAV_MISSION_OPERATION_CANCELLED that tells the vehicle (PX4 goes
+        idle on it; ArduPilot ignores it and drops the upload after its own
+        8 s). The hub calls this when whoever awaited the transfer is
+        cancelled: a transfer nobody awaits must not go on unseen."""
+        if self.done:
+            return []
+        self._finish(TransferOutcome(TransferResult.CANCELLED, f"cancelled ({why})"))
+        return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
 
 
 class MissionUpload(_Transaction):
@@ -233,6 +246,41 @@ class MissionUpload(_Transaction):
                 TransferResult.REJECTED,
                 f"{self._why_verify}; read back, the vehicle's mission differs at item {seq}: {what}", seq))
         return out
+
+    def cancel(self, now: float, why: str) -> list:
+        """As _Transaction.cancel, naming the item the upload stopped at and
+        what the vehicle may hold then. Once the last item is out, the
+        vehicle may have taken the whole mission before it hears the cancel:
+        the outcome says it could not be read back, so whoever checks knows
+        that either mission may be there. Before, a vehicle that stages
+        uploads (PX4, the built-in SITL) keeps its previous mission, while
+        ArduPilot writes each item in place as it arrives
+        (MissionItemProtocol: the count truncates the stored mission, items
+        replace or append) and keeps the items it got over its old ones."""
+        if self.done:
+            return []
+        n = len(self.items)
+        if self._all_sent and self._verify is None:
+            detail = (f"cancelled ({why}) after the last item (item {n - 1} of {n}) was sent, before "
+                      "the vehicle's final ACK: it may hold this mission or its previous one, "
+                      "and the mission could not be read back")
+            item = n - 1
+        elif self._verify is not None:
+            detail = (f"cancelled ({why}) while reading the mission back ({self._why_verify}): "
+                      "the vehicle may hold this mission or its previous one, and the mission "
+                      "could not be read back")
+            item = n - 1
+        else:
+            got = 0 if self._last_sent is None else self._last_sent   # items before it were taken
+            at = ("before the first item request" if self._last_sent is None
+                  else f"at item {self._last_sent} of {n}")
+            detail = f"cancelled ({why}) {at}: MISSION_ACK CANCELLED sent"
+            if self.home_at_seq0 and got:
+                detail += (f"; an ArduPilot vehicle keeps items 0-{got - 1} it received in place "
+                           "of its previous ones until the mission is uploaded again")
+            item = self._last_sent
+        self._finish(TransferOutcome(TransferResult.CANCELLED, detail, item))
+        return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
 
     def _resend_period(self, seq: int) -> float:
         # the last item waits a little longer: its answer is the final ACK

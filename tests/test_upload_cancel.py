@@ -1,0 +1,131 @@
+"""An upload whose caller is cancelled half-way (the run ends, the aircraft
+dies, a task is replanned) against `python -m sitl` in its own process, on
+real UDP: the transfer stops on the wire with MISSION_ACK CANCELLED and an
+outcome naming the item, and the vehicle keeps the mission it had, read
+back over a second, separate link (as scripts/soak checks).
+
+Before, the hub kept ticking a transaction nobody awaited: the upload went
+on unseen, the vehicle took the whole new mission, and no record of it was
+ever made (the soak's "held a mission never sent", seed 100173)."""
+from __future__ import annotations
+
+import asyncio
+import random
+
+import pytest
+
+from planner.clock import MissionClock
+from planner.link.hub import Hub
+from planner.link.mission_client import (MissionDownload, MissionUpload, TransferResult,
+                                         mission_difference)
+from planner.link.wire import MAV, MissionItem
+
+from .support import free_udp_port
+from .test_lossy_links import _mission
+
+SPEEDUP = 20.0
+CUT_AT = 4          # the upload is cancelled once the vehicle asks for this item
+COUNT = 30
+
+
+async def _wait(condition, what: str, wall: float = 30.0) -> None:
+    loop = asyncio.get_running_loop()
+    end = loop.time() + wall
+    while not condition():
+        if loop.time() > end:
+            raise AssertionError(f"timed out waiting for {what}")
+        await asyncio.sleep(0.01)
+
+
+async def _read_back(hub: Hub) -> tuple[MissionItem, ...]:
+    """The vehicle's mission over the read-back link; a vehicle still
+    receiving the cut upload answers DENIED until its own timeout (ArduPilot
+    8 s, PX4 5 s of sim time): ask again until it answers."""
+    loop = asyncio.get_running_loop()
+    end = loop.time() + 30.0
+    while True:
+        down = await hub.run(MissionDownload(1, 1))
+        if down.ok:
+            return down.items
+        assert loop.time() < end, f"no read-back: {down.detail}"
+
+
+@pytest.mark.parametrize("kind", ["fixedwing", "multirotor:px4"])
+def test_cancelled_upload_stops_on_the_wire_and_leaves_the_old_mission(processes, kind):
+    home0 = not kind.endswith(":px4")
+    first = 1 if home0 else 0
+    port, check_port = free_udp_port(), free_udp_port()
+    processes.start("-m", "sitl", "--vehicle", kind, "--speedup", str(SPEEDUP),
+                    "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0",
+                    "--out", f"udp:127.0.0.1:{check_port}")
+
+    async def main():
+        clock = MissionClock(SPEEDUP)
+        hub, check = Hub(clock), Hub(clock, sysid=254)
+        try:
+            await hub.connect(f"udpin:127.0.0.1:{port}")
+            await check.connect(f"udpin:127.0.0.1:{check_port}")
+            await _wait(lambda: 1 in hub.routes and 1 in check.routes, "the vehicle's heartbeat")
+            rng = random.Random(3)
+            old = _mission(rng, 8, home0)
+            done = await hub.run(MissionUpload(1, 1, old, home_at_seq0=home0))
+            assert done.ok, done
+
+            new = _mission(rng, COUNT, home0)
+            upload = MissionUpload(1, 1, new, home_at_seq0=home0)
+            task = asyncio.get_running_loop().create_task(hub.run(upload))
+
+            def cut(msg) -> None:
+                if (msg.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST")
+                        and msg.get_srcSystem() == 1 and msg.seq == CUT_AT):
+                    task.cancel()
+            hub.subscribe(cut)
+            with pytest.raises(asyncio.CancelledError):
+                await task
+            assert upload.outcome is not None and upload.outcome.result is TransferResult.CANCELLED
+            assert upload.outcome.item is not None and CUT_AT <= upload.outcome.item < COUNT - 1
+            assert f"at item {upload.outcome.item} of {COUNT}" in upload.outcome.detail
+            assert "MISSION_ACK CANCELLED sent" in upload.outcome.detail
+            assert hub.in_flight(MissionUpload) == 0
+            # a ghost transaction would answer the vehicle's re-requests meanwhile
+            await _wait(lambda: clock.now() > 10.0 + upload.progress_at, "the vehicle's own timeout")
+            held = await _read_back(check)
+            assert mission_difference(tuple(new), held, first) is not None, \
+                "the cancelled upload went on unseen: the vehicle holds the whole new mission"
+            assert mission_difference(tuple(old), held, first) is None, \
+                f"the vehicle holds neither mission: {len(held)} items"
+        finally:
+            await hub.close()
+            await check.close()
+
+    asyncio.run(main())
+
+
+def test_cancel_after_the_last_item_says_the_outcome_is_unknown():
+    """Cut between the last item and its ACK: either mission may be on the
+    vehicle, and the outcome says it could not be read back (the soak then
+    accepts either)."""
+    items = _mission(random.Random(1), 3, True)
+    up = MissionUpload(1, 1, items)
+    up.start(0.0)
+
+    class Req:
+        def __init__(self, seq: int) -> None:
+            self.seq = seq
+            self.mission_type = 0
+
+        def get_type(self) -> str:
+            return "MISSION_REQUEST_INT"
+
+        def get_srcSystem(self) -> int:
+            return 1
+
+        def get_srcComponent(self) -> int:
+            return 1
+
+    for seq in range(3):
+        up.handle(Req(seq), 0.1 * seq)
+    out = up.cancel(0.5, "the run ended")
+    assert [m.type for m in out] == [MAV.MAV_MISSION_OPERATION_CANCELLED]
+    assert up.outcome.result is TransferResult.CANCELLED
+    assert "could not be read back" in up.outcome.detail and up.outcome.item == 2
