@@ -129,3 +129,68 @@ def test_cancel_after_the_last_item_says_the_outcome_is_unknown():
     assert [m.type for m in out] == [MAV.MAV_MISSION_OPERATION_CANCELLED]
     assert up.outcome.result is TransferResult.CANCELLED
     assert "could not be read back" in up.outcome.detail and up.outcome.item == 2
+
+
+def test_the_run_end_lets_an_upload_in_flight_end_and_reports_it(processes, tmp_path):
+    """`python -m planner run` ends (its --max-duration) while its first
+    standby upload is stuck half-way: the vehicle's requests from item
+    CUT_AT on are lost. The run waits for the upload to end by itself (no
+    progress for GIVE_UP, or the vehicle's own timeout: a failure naming the
+    item) and reports it; before,
+    the run's end cancelled it and no record of it was made at all."""
+    import json
+    import subprocess
+    import sys
+
+    from planner.mission.xmlio import load_mission
+
+    from .lossproxy import LossProxy
+    from .support import ROOT, start_fleet
+
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    planner_port, check_port = free_udp_port(), free_udp_port()
+
+    async def main():
+        proxy = await LossProxy(("127.0.0.1", planner_port)).start()
+        forward = proxy._from_downstream
+
+        def lose_late_requests(data: bytes, peer) -> None:
+            msgs = MAV.MAVLink(None).parse_buffer(data) or []
+            if any(m.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and m.seq >= CUT_AT
+                   for m in msgs):
+                return
+            forward(data, peer)
+        proxy._from_downstream = lose_late_requests
+        clock = MissionClock(SPEEDUP)
+        check = Hub(clock, sysid=254)
+        try:
+            await check.connect(f"udpin:127.0.0.1:{check_port}")
+            start_fleet(processes, mission, proxy.address[1], SPEEDUP,
+                        "--out", f"udp:127.0.0.1:{check_port}")
+            await _wait(lambda: 1 in check.routes, "the vehicle's heartbeat")
+            before = await _read_back(check)
+            planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--connect",
+                                      f"udpin:127.0.0.1:{planner_port}", "--speedup", str(SPEEDUP),
+                                      "--out", str(tmp_path), "--max-duration", "4", "--quiet",
+                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+            await _wait(lambda: planner.poll() is not None, "the planner's end", wall=120.0)
+            out = planner.stdout.read()
+            assert "Traceback" not in out, out[-2000:]
+            held = await _read_back(check)
+            return out, before, held
+        finally:
+            proxy.close()
+            await check.close()
+
+    out, before, held = asyncio.run(main())
+    summary = json.loads((tmp_path / "two-planes-run.json").read_text())
+    assert summary["finished"].startswith("gave up"), summary["finished"]
+    ups = [u for u in summary["uploads"] if u["sysid"] == 1]
+    assert len(ups) == 1, f"the standby upload in flight at the run's end was not reported: {summary['uploads']}"
+    (u,) = ups
+    # ended by the planner's give-up or by the vehicle's own 8 s timeout (its CANCELLED)
+    assert u["result"] in ("timeout", "rejected") and u["item"] == CUT_AT - 1, u
+    assert f"item {CUT_AT - 1}" in u["detail"], u
+    errors = [e["text"] for e in summary["timeline"] if e["kind"] == "error" and e["subject"] == "near"]
+    assert any("standby mission upload failed" in t for t in errors), errors
+    assert mission_difference(before, held, 1) is None, "the vehicle lost its previous mission"

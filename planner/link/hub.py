@@ -144,9 +144,12 @@ class Hub:
         # a loop that died of an exception was reported by whoever watched it
         await asyncio.gather(*self.loops, return_exceptions=True)
         self._ticker = self._beater = None
+        active = list(self._active)
+        for txn, _ in active:
+            self.cancel(txn, "the planner closed its links")   # told on the wire while it still can
         for t in self.transports:
             t.close()
-        for _, fut in self._active:
+        for _, fut in active:
             if not fut.done():
                 fut.cancel()
         self._active.clear()

@@ -40,6 +40,7 @@ LAUNCH_RETRY_WAIT = 3.0   # mission seconds between two launch attempts
 DEPARTURE_WAIT = 60.0     # mission seconds a launch waits at most for its departure to clear
 STALE_CURRENT_S = 2.0     # mission s after a start before MISSION_CURRENT counts as progress
 BANK_LIMIT_DEG = 35.0     # planning assumption for the turn radius outside zones
+UPLOAD_SETTLE = 15.0      # mission s the run's end waits for uploads in flight (2 x GIVE_UP)
 
 
 class RunError(MavcoopError):
@@ -151,12 +152,24 @@ class MissionController:
 
     async def upload(self, ac: Aircraft, plan: PlannedMission) -> TransferOutcome:
         home0 = ac.profile.home_at_seq0 if ac.profile is not None else True
-        outcome: TransferOutcome = await self.hub.run(
-            MissionUpload(ac.spec.sysid, AUTOPILOT_COMPID, list(plan.items), home_at_seq0=home0))
+        txn = MissionUpload(ac.spec.sysid, AUTOPILOT_COMPID, list(plan.items), home_at_seq0=home0)
+        try:
+            outcome: TransferOutcome = await self.hub.run(txn)
+        except asyncio.CancelledError:
+            # cut off (the run ends with it still in flight): the hub has
+            # cancelled it on the wire; the report still says where and why
+            if txn.outcome is not None:
+                self._record_upload(ac, plan, txn.outcome, home0)
+                self.timeline.add(self.now(), "error", ac.name, f"mission upload {txn.outcome.detail}")
+            raise
+        self._record_upload(ac, plan, outcome, home0)
+        return outcome
+
+    def _record_upload(self, ac: Aircraft, plan: PlannedMission, outcome: TransferOutcome,
+                       home0: bool) -> None:
         self.uploads.append(UploadRecord(self.now(), ac.name, ac.spec.sysid, len(plan.items),
                                          outcome.result.value, outcome.detail, outcome.item,
                                          mission_crc(plan.items, 1 if home0 else 0)))
-        return outcome
 
     async def _commands(self, ac: Aircraft, txns: list[CommandTransaction]) -> str | None:
         """Run commands in order; the first failure's description, or None."""
@@ -186,6 +199,8 @@ class MissionController:
             await self._control_loop()
             if self._stop.is_set():
                 await self._settle()
+            else:
+                await self._uploads_finish()
         finally:
             if tcas_task is not None:
                 tcas_task.cancel()
@@ -429,9 +444,7 @@ class MissionController:
         """Quit cleanly: let uploads in flight finish (they end in success or
         a clean failure, never half-way), then leave every working aircraft
         circling where it is; idle ones already circle their standby point."""
-        deadline = self.now() + 15.0
-        while self.hub.in_flight(MissionUpload) and self.now() < deadline:
-            await self.clock.sleep(0.1)
+        await self._uploads_finish()
         holds = []
         for ac in self.state.aircraft.values():
             if ac.status is AircraftStatus.WORKING and ac.profile is not None:
@@ -439,6 +452,21 @@ class MissionController:
                 holds.append(self._send_and_log(ac, ac.profile.set_mode(ac.spec.sysid,
                                                                         ac.profile.loiter_mode)))
         await asyncio.gather(*holds)
+
+    async def _uploads_finish(self, limit: float = UPLOAD_SETTLE) -> None:
+        """However the run ends, let the uploads in flight end by themselves
+        (success or a clean failure; an upload with no progress gives up
+        within GIVE_UP), for at most `limit` mission seconds, before run()
+        cancels what is left: a revived aircraft's standby upload cut off
+        when the run ended went unrecorded (soak seed 100173). One still
+        running after `limit` is cancelled on the wire and reported."""
+        deadline = self.now() + limit
+        while self.hub.in_flight(MissionUpload) and self.now() < deadline:
+            await self.clock.sleep(0.1)
+        if self.hub.in_flight(MissionUpload):
+            self.timeline.add(self.now(), "end", "planner",
+                              f"{self.hub.in_flight(MissionUpload)} mission upload(s) still in flight "
+                              f"after {limit:.0f} s: cancelled")
 
     def stop(self, why: str) -> None:
         self.finished_reason = why
