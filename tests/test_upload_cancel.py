@@ -194,3 +194,25 @@ def test_the_run_end_lets_an_upload_in_flight_end_and_reports_it(processes, tmp_
     errors = [e["text"] for e in summary["timeline"] if e["kind"] == "error" and e["subject"] == "near"]
     assert any("standby mission upload failed" in t for t in errors), errors
     assert mission_difference(before, held, 1) is None, "the vehicle lost its previous mission"
+
+
+@pytest.mark.parametrize("home0", [True, False])
+def test_a_failure_part_way_says_what_an_ardupilot_vehicle_is_left_holding(home0):
+    """ArduPilot writes an upload in place (the count truncates, each item
+    replaces): a failure at item 3 leaves items 0-2 of it over the old
+    mission, and the outcome says so; PX4 switches on the final ACK only."""
+    from .test_mission_final_ack import _run, _wire  # noqa: F401  (the back-to-back driver)
+    from sitl.mavlink.mission_server import MissionServer
+    from sitl.mavlink.px4_mission import Px4MissionServer
+    from sitl.mission_item import MissionItem as StoredItem
+
+    home = StoredItem(0, 0, 16, x=435645000, y=14790000, z=150.0)
+    server = MissionServer(1, lambda: home) if home0 else Px4MissionServer(1, lambda: home)
+    items = _mission(random.Random(2), 6, home0)
+    items[3] = MissionItem(60000, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, x=items[3].x, y=items[3].y,
+                           z=50.0)   # no such command: UNSUPPORTED
+    up = MissionUpload(1, 1, items, home_at_seq0=home0)
+    _run(up, server, drop=lambda m: False)
+    assert up.outcome.result is TransferResult.REJECTED and up.outcome.item == 3, up.outcome
+    note = "cut to 6 items, items 0-2 replaced by this upload's"
+    assert (note in up.outcome.detail) is home0, up.outcome.detail

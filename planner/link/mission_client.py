@@ -211,7 +211,9 @@ class MissionUpload(_Transaction):
         failed_at = self._last_sent
         self._finish(TransferOutcome(
             TransferResult.REJECTED,
-            reason + (f" after item {failed_at}" if failed_at is not None else ""), failed_at))
+            reason + (f" after item {failed_at}" if failed_at is not None else "")
+            + self._in_place_note(refused=True),
+            failed_at))
         return []
 
     # -- read-back after an ambiguous end -----------------------------------
@@ -271,16 +273,34 @@ class MissionUpload(_Transaction):
                       "could not be read back")
             item = n - 1
         else:
-            got = 0 if self._last_sent is None else self._last_sent   # items before it were taken
             at = ("before the first item request" if self._last_sent is None
                   else f"at item {self._last_sent} of {n}")
-            detail = f"cancelled ({why}) {at}: MISSION_ACK CANCELLED sent"
-            if self.home_at_seq0 and got:
-                detail += (f"; an ArduPilot vehicle keeps items 0-{got - 1} it received in place "
-                           "of its previous ones until the mission is uploaded again")
+            detail = f"cancelled ({why}) {at}: MISSION_ACK CANCELLED sent" + self._in_place_note()
             item = self._last_sent
         self._finish(TransferOutcome(TransferResult.CANCELLED, detail, item))
         return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
+
+    def _in_place_note(self, refused: bool = False) -> str:
+        """What a failure part way leaves on an ArduPilot vehicle, which
+        writes an upload in place (MissionItemProtocol::handle_mission_count
+        truncates the stored mission to the new count, each item accepted
+        then replaces or appends; a failure or its 8 s timeout undoes
+        nothing): said in the outcome, since such a vehicle does not keep
+        its previous mission. PX4 (and the built-in SITL) write to a spare
+        slot and switch on the final ACK only."""
+        if not self.home_at_seq0:
+            return ""
+        if self._last_sent is None:
+            # never asked for an item: refused at the count (DENIED, NO_SPACE:
+            # before the truncation), or its requests were all lost (after it)
+            if refused:
+                return ""
+            return (f" (an ArduPilot vehicle, which writes uploads in place, may hold its previous "
+                    f"mission cut to {len(self.items)} items: upload a mission again)")
+        taken = self._last_sent           # the vehicle asked for this one: those below were stored
+        kept = f", items 0-{taken - 1} replaced by this upload's" if taken else ""
+        return (f" (an ArduPilot vehicle, which writes uploads in place, now holds its previous "
+                f"mission cut to {len(self.items)} items{kept}: upload a mission again)")
 
     def _resend_period(self, seq: int) -> float:
         # the last item waits a little longer: its answer is the final ACK
@@ -302,7 +322,7 @@ class MissionUpload(_Transaction):
                      if self._last_sent is not None else "waiting for the first item request")
             self._finish(TransferOutcome(
                 TransferResult.TIMEOUT, f"no answer {where} for {GIVE_UP:.1f} s "
-                f"({self.retries - 1} resends)", self._last_sent))
+                f"({self.retries - 1} resends)" + self._in_place_note(), self._last_sent))
             return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
         if self._last_sent is None:
             self.deadline = now + self._period(COUNT_RESEND)
