@@ -3,6 +3,9 @@
 `handle(msg, now)` and `tick(now)` return the messages to send; nothing here does
 I/O or reads a clock. seq 0 is home. Uploads are staged and only swapped in on
 success, so a failed or cancelled transfer leaves the previous mission intact.
+Divergence: real ArduPilot writes an upload in place (MissionItemProtocol
+truncates the stored mission to the new count, each item replaces or appends,
+and neither a failure nor its 8 s timeout undoes that), as PX4 does not.
 
 As ArduPilot's MissionItemProtocol / GCS_MAVLINK::handle_mission_item: an item
 whose seq is not the one requested (a duplicate, or one overtaken on the way)
