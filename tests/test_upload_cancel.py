@@ -19,6 +19,7 @@ from planner.link.hub import Hub
 from planner.link.mission_client import (MissionDownload, MissionUpload, TransferResult,
                                          mission_difference)
 from planner.link.wire import MAV, MissionItem
+from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from .support import free_udp_port
 from .test_lossy_links import _mission
@@ -216,3 +217,25 @@ def test_a_failure_part_way_says_what_an_ardupilot_vehicle_is_left_holding(home0
     assert up.outcome.result is TransferResult.REJECTED and up.outcome.item == 3, up.outcome
     note = "cut to 6 items, items 0-2 replaced by this upload's"
     assert (note in up.outcome.detail) is home0, up.outcome.detail
+
+
+def test_px4_drops_an_upload_its_gcs_cancels():
+    """PX4's handle_mission_ack: CANCELLED from the uploading GCS ends the
+    transfer at once (another GCS may upload now, not after 5 s), the stored
+    mission untouched."""
+    from .test_mission_final_ack import HOME, _wire
+    from sitl.mavlink.px4_mission import Px4MissionServer
+
+    server = Px4MissionServer(1, lambda: HOME)
+    up = MissionUpload(1, 1, _mission(random.Random(4), 5, False), home_at_seq0=False)
+    out = up.start(0.0)
+    for _ in range(3):                        # items 0 and 1 taken, item 2 asked for
+        replies = [r for m in out for r in server.handle(_wire(m, 255, 190), 0.0)]
+        out = [o for r in replies for o in up.handle(_wire(r, 1, 1), 0.0)]
+    assert server.upload is not None
+    for m in up.cancel(0.1, "test"):
+        server.handle(_wire(m, 255, 190), 0.1)
+    assert server.upload is None and server.count == 0
+    other = mav.MAVLink_mission_count_message(1, 1, 2, 0)
+    (answer,) = server.handle(_wire(other, 254, 190), 0.2)
+    assert answer.get_type() == "MISSION_REQUEST_INT", answer

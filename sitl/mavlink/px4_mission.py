@@ -6,7 +6,8 @@ As src/modules/mavlink/mavlink_mission.{h,cpp} (MavlinkMissionManager):
 - Items are asked for with MISSION_REQUEST_INT; an unanswered request is repeated after
   MAVLINK_MISSION_RETRY_TIMEOUT_DEFAULT = 250 ms, and after
   MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT = 5 s of silence the transfer is dropped with
-  STATUSTEXT "Operation timeout" (critical) and no MISSION_ACK.
+  STATUSTEXT "Operation timeout" (critical) and no MISSION_ACK; a MISSION_ACK
+  MAV_MISSION_OPERATION_CANCELLED from the uploading GCS drops it at once.
 - A download asked with the deprecated MISSION_REQUEST is answered with MISSION_ITEM
   (float degrees), as PX4 follows the requester's int/float mode.
 - After an upload the mission restarts from the item flagged current, else seq 0.
@@ -35,7 +36,7 @@ from ..faults import FAULTS
 from ..mission_item import MissionItem
 from .mission_server import MISSION, MissionServer, check_item, decode_item
 
-ACCEPTED, ERROR, INVALID_SEQUENCE = 0, 1, 13
+ACCEPTED, ERROR, INVALID_SEQUENCE, CANCELLED = 0, 1, 13, 15
 RETRY_S = 0.25
 TIMEOUT_S = 5.0
 INT32_MAX = 0x7FFFFFFF
@@ -104,13 +105,20 @@ class Px4MissionServer:
     def handle(self, m, now: float) -> list:
         t = m.get_type()
         if t not in ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
-                     "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL", "MISSION_WRITE_PARTIAL_LIST"):
+                     "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL", "MISSION_WRITE_PARTIAL_LIST",
+                     "MISSION_ACK"):
             return []
         if getattr(m, "mission_type", 0) != 0:
             return self._other.handle(m, now)
         if not self._for_us(m):
             return []
         peer = (m.get_srcSystem(), m.get_srcComponent())
+        if t == "MISSION_ACK":
+            # handle_mission_ack: the uploading GCS's CANCELLED ends the
+            # transfer at once (idle, the stored mission untouched)
+            if self.upload is not None and self.upload.peer == peer and m.type == CANCELLED:
+                self.upload = None
+            return []
         if t == "MISSION_COUNT":
             if self.upload is not None and self.upload.peer != peer:
                 return [self._ack(peer, ERROR)]          # busy with another GCS
