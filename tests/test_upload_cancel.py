@@ -239,3 +239,48 @@ def test_px4_drops_an_upload_its_gcs_cancels():
     other = mav.MAVLink_mission_count_message(1, 1, 2, 0)
     (answer,) = server.handle(_wire(other, 254, 190), 0.2)
     assert answer.get_type() == "MISSION_REQUEST_INT", answer
+
+
+def test_an_upload_cut_off_is_in_the_run_report(processes):
+    """The planner's own upload (MissionController.upload, what the run
+    report lists) cancelled half-way against `python -m sitl`: the report
+    gets a cancelled upload naming its item, and the timeline an error;
+    before, a cancelled upload left no trace at all."""
+    from planner.mission.xmlio import load_mission
+    from planner.runtime.controller import MissionController, RunOptions
+    from planner.runtime.timeline import Timeline
+
+    from .support import ROOT, start_fleet
+
+    mission = load_mission(ROOT / "missions" / "two-planes.xml")
+    port = free_udp_port()
+    start_fleet(processes, mission, port, SPEEDUP)
+
+    async def main():
+        clock = MissionClock(SPEEDUP)
+        hub = Hub(clock)
+        try:
+            await hub.connect(f"udpin:127.0.0.1:{port}")
+            timeline = Timeline()
+            c = MissionController(mission, hub, clock, timeline, RunOptions(tcas=False, fleet_timeout=1200.0))
+            await c._wait_for_fleet()
+            ac = c.state.aircraft["near"]
+            plan = c.builder.standby(ac.spec, ac.profile, takeoff=True)
+            task = asyncio.get_running_loop().create_task(c.upload(ac, plan))
+
+            def cut(msg) -> None:
+                if msg.get_type() == "MISSION_REQUEST_INT" and msg.get_srcSystem() == 1 and msg.seq == 2:
+                    task.cancel()
+            hub.subscribe(cut)
+            with pytest.raises(asyncio.CancelledError):
+                await task
+            return c.uploads, timeline.events
+        finally:
+            await hub.close()
+
+    uploads, events = asyncio.run(main())
+    assert len(uploads) == 1, uploads
+    (u,) = uploads
+    assert u.result == "cancelled" and u.item is not None and 2 <= u.item < u.items - 1, u
+    assert f"at item {u.item} of {u.items}" in u.detail, u
+    assert any(e.kind == "error" and e.subject == "near" and "cancelled" in e.text for e in events), events
