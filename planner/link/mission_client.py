@@ -298,7 +298,8 @@ class MissionUpload(_Transaction):
             return (f" (an ArduPilot vehicle, which writes uploads in place, may hold its previous "
                     f"mission cut to {len(self.items)} items: upload a mission again)")
         taken = self._last_sent           # the vehicle asked for this one: those below were stored
-        kept = f", items 0-{taken - 1} replaced by this upload's" if taken else ""
+        kept = ("" if not taken else ", item 0 replaced by this upload's" if taken == 1
+                else f", items 0-{taken - 1} replaced by this upload's")
         return (f" (an ArduPilot vehicle, which writes uploads in place, now holds its previous "
                 f"mission cut to {len(self.items)} items{kept}: upload a mission again)")
 
