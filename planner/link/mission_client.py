@@ -254,7 +254,7 @@ class MissionUpload(_Transaction):
         what the vehicle may hold then. Once the last item is out, the
         vehicle may have taken the whole mission before it hears the cancel:
         the outcome says it could not be read back, so whoever checks knows
-        that either mission may be there. Before, a vehicle that stages
+        that either mission may be there. Before that, a vehicle that stages
         uploads (PX4, the built-in SITL) keeps its previous mission, while
         ArduPilot writes each item in place as it arrives
         (MissionItemProtocol: the count truncates the stored mission, items
@@ -295,12 +295,12 @@ class MissionUpload(_Transaction):
             # before the truncation), or its requests were all lost (after it)
             if refused:
                 return ""
-            return (f" (an ArduPilot vehicle, which writes uploads in place, may hold its previous "
+            return (f" (real ArduPilot, which writes uploads in place, may now hold its previous "
                     f"mission cut to {len(self.items)} items: upload a mission again)")
         taken = self._last_sent           # the vehicle asked for this one: those below were stored
         kept = ("" if not taken else ", item 0 replaced by this upload's" if taken == 1
                 else f", items 0-{taken - 1} replaced by this upload's")
-        return (f" (an ArduPilot vehicle, which writes uploads in place, now holds its previous "
+        return (f" (real ArduPilot, which writes uploads in place, now holds its previous "
                 f"mission cut to {len(self.items)} items{kept}: upload a mission again)")
 
     def _resend_period(self, seq: int) -> float:

@@ -464,7 +464,7 @@ class MissionController:
         while self.hub.in_flight(MissionUpload) and self.now() < deadline:
             await self.clock.sleep(0.1)
         if self.hub.in_flight(MissionUpload):
-            self.timeline.add(self.now(), "end", "planner",
+            self.timeline.add(self.now(), "error", "planner",
                               f"{self.hub.in_flight(MissionUpload)} mission upload(s) still in flight "
                               f"after {limit:.0f} s: cancelled")
 
