@@ -106,26 +106,13 @@ def test_cancel_after_the_last_item_says_the_outcome_is_unknown():
     """Cut between the last item and its ACK: either mission may be on the
     vehicle, and the outcome says it could not be read back (the soak then
     accepts either)."""
+    from .test_mission_final_ack import _wire
+
     items = _mission(random.Random(1), 3, True)
     up = MissionUpload(1, 1, items)
     up.start(0.0)
-
-    class Req:
-        def __init__(self, seq: int) -> None:
-            self.seq = seq
-            self.mission_type = 0
-
-        def get_type(self) -> str:
-            return "MISSION_REQUEST_INT"
-
-        def get_srcSystem(self) -> int:
-            return 1
-
-        def get_srcComponent(self) -> int:
-            return 1
-
     for seq in range(3):
-        up.handle(Req(seq), 0.1 * seq)
+        up.handle(_wire(mav.MAVLink_mission_request_int_message(255, 190, seq, 0), 1, 1), 0.1 * seq)
     out = up.cancel(0.5, "the run ended")
     assert [m.type for m in out] == [MAV.MAV_MISSION_OPERATION_CANCELLED]
     assert up.outcome.result is TransferResult.CANCELLED
@@ -137,11 +124,10 @@ def test_the_run_end_lets_an_upload_in_flight_end_and_reports_it(processes, tmp_
     standby upload is stuck half-way: the vehicle's requests from item
     CUT_AT on are lost. The run waits for the upload to end by itself (no
     progress for GIVE_UP, or the vehicle's own timeout: a failure naming the
-    item) and reports it; before,
-    the run's end cancelled it and no record of it was made at all."""
+    item) and reports it; before, the run's end cancelled it and no record
+    of it was made at all."""
     import json
     import subprocess
-    import sys
 
     from planner.mission.xmlio import load_mission
 
@@ -202,7 +188,7 @@ def test_a_failure_part_way_says_what_an_ardupilot_vehicle_is_left_holding(home0
     """ArduPilot writes an upload in place (the count truncates, each item
     replaces): a failure at item 3 leaves items 0-2 of it over the old
     mission, and the outcome says so; PX4 switches on the final ACK only."""
-    from .test_mission_final_ack import _run, _wire  # noqa: F401  (the back-to-back driver)
+    from .test_mission_final_ack import _run   # the two state machines back to back
     from sitl.mavlink.mission_server import MissionServer
     from sitl.mavlink.px4_mission import Px4MissionServer
     from sitl.mission_item import MissionItem as StoredItem
