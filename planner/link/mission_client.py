@@ -30,6 +30,7 @@ class TransferResult(enum.Enum):
     SUCCESS = "success"
     REJECTED = "rejected"    # the vehicle answered with an error ACK
     TIMEOUT = "timeout"      # no answer after every retry
+    CANCELLED = "cancelled"  # the planner gave the transfer up (its caller was cancelled)
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,18 @@ class _Transaction:
     def _ack(self, result: int):
         return MAV.MAVLink_mission_ack_message(
             self.target_system, self.target_component, result, self.mission_type)
+
+    def cancel(self, now: float, why: str) -> list:
+        """Give the transfer up, as QGroundControl and MAVSDK do: end it with
+        a CANCELLED outcome and return the MISSION_ACK
+        MAV_MISSION_OPERATION_CANCELLED that tells the vehicle (PX4 goes
+        idle on it; ArduPilot ignores it and drops the upload after its own
+        8 s). The hub calls this when whoever awaited the transfer is
+        cancelled: a transfer nobody awaits must not go on unseen."""
+        if self.done:
+            return []
+        self._finish(TransferOutcome(TransferResult.CANCELLED, f"cancelled ({why})"))
+        return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
 
 
 class MissionUpload(_Transaction):
@@ -198,7 +211,9 @@ class MissionUpload(_Transaction):
         failed_at = self._last_sent
         self._finish(TransferOutcome(
             TransferResult.REJECTED,
-            reason + (f" after item {failed_at}" if failed_at is not None else ""), failed_at))
+            reason + (f" after item {failed_at}" if failed_at is not None else "")
+            + self._in_place_note(refused=True),
+            failed_at))
         return []
 
     # -- read-back after an ambiguous end -----------------------------------
@@ -234,6 +249,60 @@ class MissionUpload(_Transaction):
                 f"{self._why_verify}; read back, the vehicle's mission differs at item {seq}: {what}", seq))
         return out
 
+    def cancel(self, now: float, why: str) -> list:
+        """As _Transaction.cancel, naming the item the upload stopped at and
+        what the vehicle may hold then. Once the last item is out, the
+        vehicle may have taken the whole mission before it hears the cancel:
+        the outcome says it could not be read back, so whoever checks knows
+        that either mission may be there. Before that, a vehicle that stages
+        uploads (PX4, the built-in SITL) keeps its previous mission, while
+        ArduPilot writes each item in place as it arrives
+        (MissionItemProtocol: the count truncates the stored mission, items
+        replace or append) and keeps the items it got over its old ones."""
+        if self.done:
+            return []
+        n = len(self.items)
+        if self._all_sent and self._verify is None:
+            detail = (f"cancelled ({why}) after the last item (item {n - 1} of {n}) was sent, before "
+                      "the vehicle's final ACK: it may hold this mission or its previous one, "
+                      "and the mission could not be read back")
+            item = n - 1
+        elif self._verify is not None:
+            detail = (f"cancelled ({why}) while reading the mission back ({self._why_verify}): "
+                      "the vehicle may hold this mission or its previous one, and the mission "
+                      "could not be read back")
+            item = n - 1
+        else:
+            at = ("before the first item request" if self._last_sent is None
+                  else f"at item {self._last_sent} of {n}")
+            detail = f"cancelled ({why}) {at}: MISSION_ACK CANCELLED sent" + self._in_place_note()
+            item = self._last_sent
+        self._finish(TransferOutcome(TransferResult.CANCELLED, detail, item))
+        return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
+
+    def _in_place_note(self, refused: bool = False) -> str:
+        """What a failure part way leaves on an ArduPilot vehicle, which
+        writes an upload in place (MissionItemProtocol::handle_mission_count
+        truncates the stored mission to the new count, each item accepted
+        then replaces or appends; a failure or its 8 s timeout undoes
+        nothing): said in the outcome, since such a vehicle does not keep
+        its previous mission. PX4 (and the built-in SITL) write to a spare
+        slot and switch on the final ACK only."""
+        if not self.home_at_seq0:
+            return ""
+        if self._last_sent is None:
+            # never asked for an item: refused at the count (DENIED, NO_SPACE:
+            # before the truncation), or its requests were all lost (after it)
+            if refused:
+                return ""
+            return (f" (real ArduPilot, which writes uploads in place, may now hold its previous "
+                    f"mission cut to {len(self.items)} items: upload a mission again)")
+        taken = self._last_sent           # the vehicle asked for this one: those below were stored
+        kept = ("" if not taken else ", item 0 replaced by this upload's" if taken == 1
+                else f", items 0-{taken - 1} replaced by this upload's")
+        return (f" (real ArduPilot, which writes uploads in place, now holds its previous "
+                f"mission cut to {len(self.items)} items{kept}: upload a mission again)")
+
     def _resend_period(self, seq: int) -> float:
         # the last item waits a little longer: its answer is the final ACK
         return self._period(ITEM_TIMEOUT * (2 if seq == len(self.items) - 1 else 1))
@@ -254,7 +323,7 @@ class MissionUpload(_Transaction):
                      if self._last_sent is not None else "waiting for the first item request")
             self._finish(TransferOutcome(
                 TransferResult.TIMEOUT, f"no answer {where} for {GIVE_UP:.1f} s "
-                f"({self.retries - 1} resends)", self._last_sent))
+                f"({self.retries - 1} resends)" + self._in_place_note(), self._last_sent))
             return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
         if self._last_sent is None:
             self.deadline = now + self._period(COUNT_RESEND)
