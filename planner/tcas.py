@@ -92,6 +92,7 @@ class Track:
     sink_rate: float = 5.0     # TECS_SINK_MAX; a multirotor WPNAV_SPEED_UP/DN 2.5 and 1.5)
     follows: bool = True       # False during its takeoff climb (MAV_LANDED_STATE_TAKEOFF): ArduPlane's
                                # NAV_TAKEOFF climbs to its altitude whatever DO_CHANGE_ALTITUDE says
+    takeoff_altitude: float | None = None   # where that climb ends, when known (the planner's NAV_TAKEOFF)
 
 
 @dataclass(frozen=True)
@@ -114,6 +115,7 @@ class TcasDecision:
     reversals: list[tuple[int, int]] = field(default_factory=list)   # pairs whose senses swapped
     noncompliant: list[tuple[int, str]] = field(default_factory=list)   # (sysid, what it did)
     no_room: list[tuple[int, int]] = field(default_factory=list)     # pairs the band cannot part
+    climbing_out: list[int] = field(default_factory=list)   # in their takeoff climbs: the sense is their own
 
 
 @dataclass
@@ -136,7 +138,7 @@ class _Manoeuvre:
     start_alt: float
     cycles: int = 0
     reported: bool = False
-    stack: frozenset[tuple[int, int]] = frozenset()   # (partner, its sense) the target was set for
+    stack: frozenset[tuple] = frozenset()   # (partner, its sense, a climber's target) the target was set for
     committed: int = 0     # the last sense it moved with: a hold between keeps it (-1, 0, +1 is a reversal)
 
 
@@ -160,6 +162,7 @@ class Tcas:
         self._reversing: set[int] = set()   # members of pairs reversed this cycle
         self._rates: dict[int, tuple[float, float]] = {}   # sysid -> (climb, sink) m/s this cycle
         self._bound: set[int] = set()       # sysids that cannot follow an advisory this cycle (takeoff)
+        self._takeoff: dict[int, float] = {}  # where those climbs end, when known
         self._anchored: set[int] = set()    # holders kept holding when a stack grew late (_holds_for_sooner)
         self._alt: dict[int, float] = {}
         self._vz: dict[int, float] = {}
@@ -289,6 +292,8 @@ class Tcas:
         planned = {t.sysid: t.planned_altitude for t in fresh}
         self._rates = {t.sysid: (t.climb_rate, t.sink_rate) for t in fresh}
         self._bound = {t.sysid for t in fresh if not t.follows}
+        self._takeoff = {t.sysid: t.takeoff_altitude for t in fresh
+                         if not t.follows and t.takeoff_altitude is not None}
         self._alt, self._vz, self._planned = alt, vz, planned
         new += self._multi_threat(keep, new, alt, vz, planned)
         self._check_compliance(keep, alt, vz, out)
@@ -307,6 +312,7 @@ class Tcas:
         senses, graph = self._senses(alt, out)
         self._advise(senses, graph, alt, planned, out)
         out.returning = sorted(before - set(self.manoeuvres))
+        out.climbing_out = sorted(self._bound & set(out.advisories))
         return out
 
     def _multi_threat(self, pairs: dict[tuple[int, int], _Pair], new: list[tuple[float, tuple[int, int]]],
@@ -465,11 +471,52 @@ class Tcas:
 
     def _own_path(self, x: int, ahead: float) -> float:
         """Where x will be `ahead` s from now on its own path: its vertical
-        speed, up to its planned level (one climbing out to its mission)."""
-        z, goal = self._alt[x] + self._vz[x] * ahead, self._planned.get(x)
-        if goal is not None and (goal - self._alt[x]) * self._vz[x] > 0:
-            z = min(z, goal) if self._vz[x] > 0 else max(z, goal)
+        speed, up to its planned level. One in its takeoff climb climbs at
+        its type's climb rate (or faster if it reports so; from a standstill
+        on its takeoff roll too) to its takeoff altitude, or on to its
+        planned level if that is higher (its mission's, until its advisory
+        reaches it after the takeoff)."""
+        z0, vz, goal = self._alt[x], self._vz[x], self._planned.get(x)
+        if x in self._bound and goal is not None:
+            goal = max(goal, self._takeoff.get(x, goal))
+            if goal > z0:
+                return min(z0 + max(vz, self._rates[x][0]) * ahead, goal)
+        z = z0 + vz * ahead
+        if goal is not None and (goal - z0) * vz > 0:
+            z = min(z, goal) if vz > 0 else max(z, goal)
         return z
+
+    def _fixed_senses(self, g: "_Graph", alt: dict[int, float]) -> tuple[dict[int, int], set[int]]:
+        """Senses that are given, not chosen: one in its takeoff climb climbs
+        (holds once levelling at its takeoff altitude) whatever it is told,
+        and one above it that its climb comes up into (its path at their
+        closest approach, as for a pair, within ALIM and the third of where
+        that one is) must climb ahead of it: a hold or a descent there meets
+        the climb (soak seed 100104). So, up the stack, must one above those,
+        within ALIM and the third of where they climb to. Returns (the
+        climbers' senses, the ones that must climb)."""
+        s = self.s
+        fixed = {x: (+1 if self._own_path(x, HUGE) > alt[x] + CO_ALTITUDE else 0)
+                 for x in g.members if x in self._bound and x in alt}
+        if not any(fixed.values()):
+            return fixed, set()
+        gap = s.alim * (1 + BEYOND)
+        reach: dict[int, float] = {}       # how high a climber (its path) or one ahead of it gets
+        forced: set[int] = set()
+        for x in sorted(g.members, key=lambda m: g.depth(m, g.below)):
+            if x in fixed or x not in alt:
+                continue
+            need = -HUGE
+            for j in g.below.get(x, ()):
+                if fixed.get(j, 0) > 0:
+                    tau = self.pairs[(min(x, j), max(x, j))].tau
+                    need = max(need, self._own_path(j, min(max(tau, 0.0), s.tau_ta)) + gap)
+                elif j in reach:
+                    need = max(need, reach[j] + gap)
+            if need > alt[x]:
+                forced.add(x)
+                reach[x] = need
+        return fixed, forced
 
     def _committed(self, x: int) -> int:
         """The sense x moves with in its resolution, kept through a hold
@@ -561,6 +608,9 @@ class Tcas:
                 self._anchored.add(x)
             else:
                 senses[x] = (down > up) - (down < up)
+        fixed, forced = self._fixed_senses(g, alt)
+        senses.update(fixed)
+        senses.update({x: +1 for x in forced})
         margin = s.alim / 3
 
         def room(x: int, sense: int) -> bool:
@@ -579,6 +629,8 @@ class Tcas:
             return all(senses[j] == sense for j in side.get(x, ())) and may(x, sense)
 
         for x in g.members:
+            if x in fixed:
+                continue           # it flies its takeoff whatever it is told
             man = self.manoeuvres.get(x)
             if not may(x, senses[x]):
                 senses[x] = 0      # a new place in a deep stack weakens a sense, never reverses it
@@ -587,14 +639,18 @@ class Tcas:
         for upper, lower in g.edges:
             if senses[upper] > senses[lower] or (senses[upper] == senses[lower] != 0):
                 continue
-            if not g.below.get(lower) and room(lower, -1) and may(lower, -1):
+            if fixed.get(lower, 0) > 0 and upper not in forced:
+                continue           # above the climb's reach: it need not climb ahead of it
+            free_l, free_u = lower not in fixed, upper not in fixed
+            if free_l and not g.below.get(lower) and room(lower, -1) and may(lower, -1):
                 senses[lower] = -1
-            elif not g.above.get(upper) and room(upper, +1) and may(upper, +1):
+            elif free_u and not g.above.get(upper) and room(upper, +1) and may(upper, +1):
                 senses[upper] = +1
-            elif goes_with(lower, -1, g.below) and room(lower, -1):
+            elif free_l and lower not in forced and goes_with(lower, -1, g.below) and room(lower, -1):
                 senses[lower] = -1     # a deep stack: it descends above the ones that descend under it
-            elif goes_with(upper, +1, g.above) and room(upper, +1):
-                senses[upper] = +1
+            elif free_u and (goes_with(upper, +1, g.above) or lower in fixed or lower in forced) \
+                    and room(upper, +1) and may(upper, +1):
+                senses[upper] = +1     # (over a climber: ahead of it)
             else:
                 out.no_room.append((min(upper, lower), max(upper, lower)))
         return senses, g
@@ -631,7 +687,8 @@ class Tcas:
             prev = self.manoeuvres.get(x)
             mates = frozenset(g.above.get(x, set()) | g.below.get(x, set()))
             same = prev is not None and prev.sense == sense
-            stack = frozenset((j, senses.get(j, 0)) for j in mates)
+            # (and the target of one climbing out under it, which it is set around)
+            stack = frozenset((j, senses.get(j, 0), targets.get(j) if j in self._bound else None) for j in mates)
             if prev is not None and (x not in alt or (same and stack == prev.stack)):
                 # not heard (coast on what it was told), or nothing changed around it
                 man = prev if same else _Manoeuvre(sense, prev.target, mates, prev.start_alt,
@@ -656,6 +713,10 @@ class Tcas:
                         tau = self.pairs[(min(x, j), max(x, j))].tau
                         # (and the third: we make all of the separation alone)
                         ends = (alt[j], self._own_path(j, min(max(tau, 0.0), s.tau_ta)))
+                        if sense > 0 and senses.get(j) == sense and j in targets and g.below.get(j):
+                            # and its advisory, taken once out of its takeoff, where it
+                            # climbs clear of ones under it
+                            ends += (targets[j],)
                         return (max(ends) if sense > 0 else min(ends)) + sense * s.alim * BEYOND
                     if senses.get(j) == sense and j in targets:
                         return targets[j] + sense * s.alim * BEYOND
@@ -663,7 +724,13 @@ class Tcas:
                         return alt[j] + sense * s.alim * BEYOND
                     return alt.get(j)
 
-                if sense > 0:
+                ends_climb = x in self._bound and sense > 0 and not g.below.get(x)
+                if ends_climb:
+                    # deaf, nobody under it: its advisory is where its takeoff
+                    # takes it, and it stays there once out of it (the others
+                    # are set around its climb)
+                    target = max(self._takeoff.get(x, planned[x]), alt[x])
+                elif sense > 0:
                     known = [z for j in g.below.get(x, ()) if (z := level(j)) is not None]
                     target = max(planned[x], max([own, *known]) + s.alim)
                 elif sense < 0:
@@ -671,7 +738,7 @@ class Tcas:
                     target = min(planned[x], min([own, *known]) - s.alim)
                 else:
                     target = prev.target if prev is not None and prev.sense == 0 else own
-                if same:
+                if same and not ends_climb:
                     # A changed stack may need less of it (weaken, as TCAS II
                     # does), but not back past where it is now, nor nearer
                     # than ALIM and the third to where a partner it must pass
@@ -688,13 +755,17 @@ class Tcas:
                                  sense or (prev.committed if prev else 0))
             # In a stack of four or more, stay ALIM (and the third) beyond the
             # partners that go the same way (their targets were set first), kept or not.
+            # (beyond one in its takeoff climb only if that target is where it
+            # climbs clear of ones under it: else level() has its path, as for a pair)
             if sense > 0:
-                floor = [targets[j] + s.alim * (1 + BEYOND) for j in g.below.get(x, ()) if senses.get(j) == sense and j in targets]
+                floor = [targets[j] + s.alim * (1 + BEYOND) for j in g.below.get(x, ())
+                         if senses.get(j) == sense and j in targets and (j not in self._bound or g.below.get(j))]
                 if floor and man.target < max(floor):
                     man = replace(man, target=float(min(max(floor), s.max_altitude)),
                                   intruders=man.intruders | mates)
             elif sense < 0:
-                roof = [targets[j] - s.alim * (1 + BEYOND) for j in g.above.get(x, ()) if senses.get(j) == sense and j in targets]
+                roof = [targets[j] - s.alim * (1 + BEYOND) for j in g.above.get(x, ())
+                        if senses.get(j) == sense and j in targets and j not in self._bound]
                 if roof and man.target > min(roof):
                     man = replace(man, target=float(max(min(roof), s.min_altitude)),
                                   intruders=man.intruders | mates)
@@ -723,7 +794,8 @@ class Tcas:
             moved = False
             for upper, lower in g.edges:
                 su, sl = senses.get(upper), senses.get(lower)
-                if su != sl or su == 0 or upper not in manoeuvres or lower not in manoeuvres:
+                if su != sl or su == 0 or upper not in manoeuvres or lower not in manoeuvres \
+                        or self._bound & {upper, lower}:
                     continue
                 tu, tl = manoeuvres[upper].target, manoeuvres[lower].target
                 if tu - tl >= alim * (1 + BEYOND) - 1e-6:

@@ -323,7 +323,7 @@ def fly(flyers: list[Flyer], seconds: float, settings: TcasSettings = S, dt: flo
         now = step * dt
         if avoid and step % every == 0:
             tracks = [Track(f.sysid, (f.x, f.y, f.z), (f.vx, f.vy, f.vz), 0.1, f.planned, f.climb_max, f.sink_max,
-                            follows=f.takeoff is None) for f in flyers]
+                            follows=f.takeoff is None, takeoff_altitude=f.takeoff) for f in flyers]
             d = tcas.step(now, tracks)
             decisions.append((d, [(p.upper, k[0] + k[1] - p.upper) for k, p in tcas.pairs.items()
                                   if p.threat is Threat.RA]))
@@ -370,6 +370,8 @@ def check_properties(flyers, losses, decisions, two: bool, stacks: bool = False)
             # the upper of every pair moves up relative to the lower: complementary
             # (never both climbing or descending, never both level) or, in stacks
             # of four or more, the same way to targets at least ALIM apart
+            if {up, low} & set(d.climbing_out):
+                continue     # its sense is its own climb: see takeoff_stack_senses
             assert sn[up] >= sn[low] and (sn[up], sn[low]) != (0, 0), (up, low, sn)
             if sn[up] == sn[low]:
                 assert stacks, (up, low, sn)
@@ -685,15 +687,15 @@ def test_climbing_out_through_the_level_of_one_just_levelled_keeps_alim(level, a
     check_properties([a, b], losses, decisions, two=True)
 
 
-def test_the_target_over_one_climbing_out_clears_its_climb_even_when_it_is_told_to_hold():
-    # 2 is in its takeoff climb (deaf) at 5 m/s just above the 20 m floor, so
-    # it has no room to descend and is told to hold; 1, level 14.5 m above,
-    # climbs over it. 2 keeps climbing whatever it is told: 1's target must
+def test_the_target_over_one_climbing_out_at_the_floor_clears_its_climb():
+    # 2 is in its takeoff climb (deaf) at 5 m/s just above the 20 m floor
+    # (it had no room to descend and was told to hold; now its sense is its
+    # climb); 1, level 14.5 m above, climbs over it. 2 keeps climbing whatever it is told: 1's target must
     # clear where 2's climb puts it at the closest approach, not where it is.
     tr = [Track(1, (-60, 0, 35.0), (15, 0, 0), 0.1, 35.0),
           Track(2, (60, 0, 20.5), (-15, 0, 5.0), 0.1, 100.0, follows=False)]
     d = Tcas(S).step(0.0, tr)
-    assert senses(d) == {1: +1, 2: 0}
+    assert senses(d) == {1: +1, 2: +1} and d.climbing_out == [2]    # its sense is its own climb
     tau = (120 ** 2 - S.dmod ** 2) / (120 * 30)       # modified tau, head-on at 30 m/s
     assert d.advisories[1].target_altitude >= 20.5 + 5.0 * tau + S.alim
 
@@ -729,3 +731,88 @@ def test_the_middle_of_a_stack_keeps_holding_when_a_fourth_joins_below():
     check_properties(flyers, losses, decisions, two=True, stacks=True)
     assert all(senses(d)[1] == 0 for d, _ in decisions if {1, 3, 4} <= set(senses(d)))
     assert any({1, 3, 4} <= set(senses(d)) for d, _ in decisions)
+
+
+# -- stacks with aircraft in their takeoff climbs ---------------------------------------
+TAKEOFF = 40.0     # m: planner/runtime/missions.py TAKEOFF_ALTITUDE, every launch's NAV_TAKEOFF
+
+
+def takeoff_stack(kinds: list[str], climbers: int, heights: list[float], levels: list[float],
+                  headings: list[float], t_cpa: float, miss: float) -> list[Flyer]:
+    """The soak's launch phase (seed 100104): the first `climbers` of
+    `kinds` are in their takeoff climbs to TAKEOFF (deaf to advisories; a
+    plane flies on as it climbs, a multirotor goes straight up) and would be
+    at `heights` (up to TAKEOFF) when they meet; the others fly level at
+    `levels`; all meet at one point after t_cpa s, the first two `miss` m
+    either side of it. A climber then flies on to `levels`."""
+    flyers = []
+    n = len(kinds)
+    for k, kind in enumerate(kinds):
+        spec = {key: v for key, v in KINDS[kind].items() if key != "speed"}
+        th = math.radians(360 * k / n + headings[k])
+        ux, uy = math.cos(th), math.sin(th)
+        side = miss / 2 if k == 0 else -miss / 2 if k == 1 else 0.0
+        speed = 0.0 if k < climbers and kind == "multirotor" else KINDS[kind]["speed"]
+        x, y = -ux * speed * t_cpa - uy * side, -uy * speed * t_cpa + ux * side
+        if k < climbers:
+            start = max(0.5, min(heights[k], TAKEOFF - 1.0) - spec["climb_max"] * t_cpa)
+            flyers.append(Flyer(k + 1, x, y, start, ux * speed, uy * speed, planned=levels[k],
+                                vrate=spec["climb_max"], vz=spec["climb_max"], takeoff=TAKEOFF, **spec))
+        else:
+            flyers.append(Flyer(k + 1, x, y, levels[k], ux * speed, uy * speed, planned=levels[k], **spec))
+    return flyers
+
+
+def takeoff_stack_senses(decisions, bound: set[int]) -> None:
+    """Never a sense that brings an aircraft toward a climber it cannot
+    stop: the climber's own sense is its climb (not a descent it would not
+    fly, and be reversed for once out of its takeoff), the upper of a pair
+    over a climber does not descend, the lower of a pair under one does not
+    climb; no reversal."""
+    for d, ra_pairs in decisions:
+        sn = senses(d)
+        assert not d.reversals, f"reversal {d.reversals}"
+        for c in bound & set(sn):
+            assert sn[c] >= 0, f"climber {c} told {sn[c]}"
+        for up, low in ra_pairs:
+            if d.no_room or up in bound and low in bound:
+                continue
+            if low in bound:
+                assert sn[up] >= 0, f"{up} told {sn[up]} above climber {low}: {sn}"
+            if up in bound:
+                assert sn[low] <= 0, f"{low} told {sn[low]} under climber {up}: {sn}"
+
+
+@settings(max_examples=2 * EXAMPLES, deadline=None)
+@given(kinds=st.lists(st.sampled_from(sorted(KINDS)), min_size=4, max_size=4), n=st.integers(3, 4),
+       climbers=st.integers(1, 2), heights=st.lists(st.floats(20, 45), min_size=4, max_size=4),
+       levels=st.lists(st.floats(30, 55), min_size=4, max_size=4),
+       headings=st.lists(st.floats(-10, 10), min_size=4, max_size=4), t_cpa=st.floats(8, 14),
+       miss=st.floats(0, 5))
+def test_a_stack_with_aircraft_in_their_takeoff_climbs_never_sends_one_toward_a_climber(
+        kinds, n, climbers, heights, levels, headings, t_cpa, miss):
+    flyers = takeoff_stack(kinds[:n], climbers, heights, levels, headings, t_cpa, miss)
+    bound = {f.sysid for f in flyers[:climbers]}
+    losses, decisions = fly(flyers, 70.0)
+    takeoff_stack_senses(decisions, bound)
+
+
+@settings(max_examples=2 * EXAMPLES, deadline=None)
+# the soak's seed 100104 in the model: the lowest of three planes (in its takeoff climb) was the
+# bottom of the stack, told to descend, and the middle one held where its climb came through
+@example(climbers=1, heights=[39.6, 32.8, 36.0], levels=[38.4, 35.2, 54.5], headings=[1.3, -7.3, 7.9],
+         t_cpa=10.5, miss=0.8)
+@example(climbers=2, heights=[21.8, 35.4, 36.4], levels=[37.8, 33.2, 32.0], headings=[-5.1, -8.3, -1.4],
+         t_cpa=11.5, miss=1.2)
+@given(climbers=st.integers(1, 2), heights=st.lists(st.floats(20, 40), min_size=3, max_size=3),
+       levels=st.lists(st.floats(30, 55), min_size=3, max_size=3),
+       headings=st.lists(st.floats(-10, 10), min_size=3, max_size=3), t_cpa=st.floats(8, 14),
+       miss=st.floats(0, 5))
+def test_three_planes_one_or_two_in_their_takeoff_climbs_keep_alim_from_the_climbers(
+        climbers, heights, levels, headings, t_cpa, miss):
+    flyers = takeoff_stack(["fixedwing"] * 3, climbers, heights, levels, headings, t_cpa, miss)
+    bound = {f.sysid for f in flyers[:climbers]}
+    losses, decisions = fly(flyers, 70.0)
+    takeoff_stack_senses(decisions, bound)
+    # (two climbers may meet each other: both deaf, nothing can part them)
+    assert [x for x in losses if len({x[1], x[2]} & bound) == 1] == [], losses[:3]
