@@ -184,3 +184,25 @@ def test_an_ended_advisory_stops_its_resends_and_its_aircraft_is_seen_back_in_au
         assert not [e for e in rig.timeline.events if e.kind == "error"]
 
     asyncio.run(scenario())
+
+
+def test_one_in_its_takeoff_climb_is_taken_to_climb_to_the_planners_takeoff_altitude():
+    """A plane whose standby point is at 30 m still climbs to its NAV_TAKEOFF's
+    40 m first (and ArduPlane ignores advisories until then): the one over
+    it must clear that, not the 30 m it is planned at afterwards."""
+    climber = _aircraft(1, AircraftType.FIXED_WING, ARDUPLANE)
+    level = _aircraft(2, AircraftType.FIXED_WING, ARDUPLANE)
+    climber.planned_altitude, level.planned_altitude = 30.0, 36.0
+    rig = _Rig([climber, level], _AcceptingHub())
+
+    async def scenario():
+        rig.place(0.0, 1, -40.0, 28.0, 15.0)
+        rig.place(0.0, 2, 40.0, 36.0, -15.0)
+        v = rig.telemetry.get(1)
+        v.vz, v.landed_state = 5.0, mav.MAV_LANDED_STATE_TAKEOFF
+        return rig.avoid.cycle(0.0)
+
+    d = asyncio.run(scenario())
+    assert d.climbing_out == [1] and d.advisories[1].sense == +1
+    # 2.6 s to the closest approach: 28 m + 5 m/s would be 41 m, its takeoff ends at 40
+    assert d.advisories[2].sense == +1 and d.advisories[2].target_altitude >= 40.0 + TcasSettings().alim

@@ -30,6 +30,7 @@ from ..mission.model import AircraftStatus, AircraftType, TcasSettings
 from ..profiles import Here
 from ..tcas import Tcas, TcasDecision, Threat, Track, closest_approach
 from .crashes import watch
+from .missions import TAKEOFF_ALTITUDE
 from .state import Aircraft
 from .timeline import Timeline
 
@@ -164,9 +165,12 @@ class Avoidance:
             if not ac.launched or not v.has_position or not v.airborne:
                 continue
             climb, sink = ADVISORY_RATES.get(ac.spec.type, (5.0, 5.0))
+            # in its takeoff climb it climbs to the planner's NAV_TAKEOFF altitude, whatever it is told
+            takeoff = v.landed_state == MAV.MAV_LANDED_STATE_TAKEOFF
             tracks[ac.spec.sysid] = Track(ac.spec.sysid, (v.x, v.y, v.alt), (v.vx, v.vy, v.vz),
                                           now - v.position_time, ac.planned_altitude, climb, sink,
-                                          follows=v.landed_state != MAV.MAV_LANDED_STATE_TAKEOFF)
+                                          follows=not takeoff,
+                                          takeoff_altitude=TAKEOFF_ALTITUDE if takeoff else None)
         decision = self.tcas.step(now, list(tracks.values()))
         self._log(now, decision, fleet)
         self._command(now, decision, fleet)
