@@ -80,3 +80,49 @@ def test_an_aircraft_is_not_idle_while_its_launch_is_in_flight():
     ok, ac, uploads = asyncio.run(scenario())
     assert ok is False and uploads == [(ac.name, False)]
     assert ac.idle      # once the launch has ended
+
+
+class _TakeoffAckLost(ScriptedHub):
+    """The copter takes off on NAV_TAKEOFF but its ACK is lost, and the
+    resend is refused (ArduCopter: no second takeoff once flying)."""
+
+    def __init__(self, clock, vehicle) -> None:
+        super().__init__(clock)
+        self.vehicle = vehicle
+
+    async def run(self, txn):
+        if txn.command == MAV.MAV_CMD_NAV_TAKEOFF:
+            self.sent.append((txn.target_system, txn.command, tuple(txn.params)))
+            self.vehicle.base_mode |= MAV.MAV_MODE_FLAG_SAFETY_ARMED
+            self.vehicle.alt = 3.0
+            self.vehicle.landed_state = MAV.MAV_LANDED_STATE_TAKEOFF
+            from planner.link.command_client import CommandOutcome, CommandResult
+            return CommandOutcome(txn.command, CommandResult.FAILED, 2)
+        return await super().run(txn)
+
+
+def test_a_copter_whose_takeoff_ack_was_lost_is_watched_while_it_climbs():
+    """The soak, seed 100095: a copter's NAV_TAKEOFF 'failed' (it was
+    climbing, the ACK lost), and the copter was relaunched in the air; until
+    that relaunch's start it was not counted as launched, so TCAS did not
+    see it (nor did departures): its first advisory came late, under a
+    copter circling its standby point. Once airborne it is launched."""
+    mission = load_mission(ROOT / "missions" / "two-copters.xml")
+    clock = MissionClock(50.0)
+    ac_name = next(iter(mission.aircraft)).name
+    c = MissionController(mission, ScriptedHub(clock), clock, Timeline(), RunOptions(tcas=False))
+    ac = c.state.aircraft[ac_name]
+    ac.profile, ac.status = ARDUCOPTER, AircraftStatus.UNSTARTED
+    v = c.vehicle(ac)
+    v.landed_state = MAV.MAV_LANDED_STATE_ON_GROUND
+    c.hub = _TakeoffAckLost(clock, v)
+
+    async def accepted(a, plan):
+        return TransferOutcome(TransferResult.SUCCESS, "accepted")
+    c.upload = accepted
+
+    async def scenario():
+        return await asyncio.wait_for(c._launch(ac), timeout=30)
+
+    assert asyncio.run(scenario()) is False
+    assert v.airborne and ac.launched, "climbing, but not watched"

@@ -336,6 +336,10 @@ class MissionController:
             failure = await self._climb_then_start(ac, plan)
         if failure:
             self.timeline.add(self.now(), "error", ac.name, f"launch failed: {failure}")
+            if self.vehicle(ac).airborne:
+                # its takeoff went ahead all the same (a NAV_TAKEOFF whose ACK was lost,
+                # the resend refused as it flies): flying, so watched by TCAS (soak seed 100095)
+                ac.launched = True
             return False
         ac.launched = True
         sb = self.mission.waypoint(ac.spec.standby)
