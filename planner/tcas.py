@@ -140,6 +140,7 @@ class _Manoeuvre:
     reported: bool = False
     stack: frozenset[tuple] = frozenset()   # (partner, its sense, a climber's target) the target was set for
     committed: int = 0     # the last sense it moved with: a hold between keeps it (-1, 0, +1 is a reversal)
+    settle: int = 0        # checks it needs to turn its vertical speed round to the sense (not counted against it)
 
 
 @dataclass
@@ -486,12 +487,14 @@ class Tcas:
             z = min(z, goal) if vz > 0 else max(z, goal)
         return z
 
-    def _fixed_senses(self, g: "_Graph", alt: dict[int, float]) -> tuple[dict[int, int], set[int]]:
+    def _fixed_senses(self, g: "_Graph", alt: dict[int, float],
+                      senses: dict[int, int]) -> tuple[dict[int, int], set[int]]:
         """Senses that are given, not chosen: one in its takeoff climb climbs
         (holds once levelling at its takeoff altitude) whatever it is told,
         and one above it that its climb comes up into (its path at their
         closest approach, as for a pair, within ALIM and the third of where
-        that one is) must climb ahead of it: a hold or a descent there meets
+        that one is, or descends to by then) must climb ahead of it, turning
+        round if it was descending: a hold or a descent there meets
         the climb (soak seed 100104). So, up the stack, must one above those,
         within ALIM and the third of where they climb to. Returns (the
         climbers' senses, the ones that must climb)."""
@@ -506,17 +509,32 @@ class Tcas:
         for x in sorted(g.members, key=lambda m: g.depth(m, g.below)):
             if x in fixed or x not in alt:
                 continue
-            need = -HUGE
+            need, low = -HUGE, alt[x]
             for j in g.below.get(x, ()):
+                tau = min(max(self.pairs[(min(x, j), max(x, j))].tau, 0.0), s.tau_ta)
                 if fixed.get(j, 0) > 0:
-                    tau = self.pairs[(min(x, j), max(x, j))].tau
-                    need = max(need, self._own_path(j, min(max(tau, 0.0), s.tau_ta)) + gap)
+                    need = max(need, self._own_path(j, tau) + gap)
                 elif j in reach:
                     need = max(need, reach[j] + gap)
-            if need > alt[x]:
+                else:
+                    continue
+                if senses.get(x, 0) < 0:
+                    low = min(low, max(_response(alt[x], self._vz[x], -1, tau, *self._rates[x]),
+                                       s.min_altitude))
+            if need > low:
                 forced.add(x)
                 reach[x] = need
         return fixed, forced
+
+    def _settle(self, x: int, sense: int) -> int:
+        """Checks an aircraft told `sense` needs before it can be moving its
+        way, as the senses are chosen (`_response`): the command's delay,
+        then its vertical speed against the sense taken out at
+        RESPONSE_ACCEL. A copter climbing at 2.5 m/s toward its standby
+        point and told to descend needs 1.3 s, which the compliance checks
+        had counted against it (soak seed 100095)."""
+        against = max(0.0, -sense * self._vz.get(x, 0.0))
+        return int((RESPONSE_DELAY + against / RESPONSE_ACCEL) / self.s.period)
 
     def _committed(self, x: int) -> int:
         """The sense x moves with in its resolution, kept through a hold
@@ -552,8 +570,8 @@ class Tcas:
             gap_rate = vz[upper] - vz[lower]      # < 0: the vertical gap is closing
             for me in key:
                 man = self.manoeuvres.get(me)
-                if man is None or man.sense == 0 or me in self._bound:
-                    pair.wrong[me] = 0     # (one in its takeoff climb is not disobeying)
+                if man is None or man.sense == 0 or me in self._bound or man.cycles < man.settle:
+                    pair.wrong[me] = 0     # (one in its takeoff climb, or still turning round, is not disobeying)
                     continue
                 # against its sense, and not merely settling back onto a target
                 # it overshot (a weakened advisory, an altitude loop's overshoot)
@@ -576,7 +594,7 @@ class Tcas:
                 continue
             man.cycles += 1
             moved = (alt[me] - man.start_alt) * man.sense
-            if (man.cycles >= s.reversal_cycles and moved < PROGRESS
+            if (man.cycles >= s.reversal_cycles + man.settle and moved < PROGRESS
                     and man.sense * vz[me] <= 0 and abs(man.target - alt[me]) > 1.0):
                 man.reported = True
                 out.noncompliant.append((me, f"has not {'climbed' if man.sense > 0 else 'descended'} "
@@ -608,7 +626,7 @@ class Tcas:
                 self._anchored.add(x)
             else:
                 senses[x] = (down > up) - (down < up)
-        fixed, forced = self._fixed_senses(g, alt)
+        fixed, forced = self._fixed_senses(g, alt, senses)
         senses.update(fixed)
         senses.update({x: +1 for x in forced})
         margin = s.alim / 3
@@ -620,8 +638,9 @@ class Tcas:
 
         def may(x: int, sense: int) -> bool:
             """Whether x may go `sense` without reversing the sense it has
-            moved with in this resolution (a hold between does not reset it)."""
-            return self._committed(x) * sense >= 0 or x in self._reversing
+            moved with in this resolution (a hold between does not reset it);
+            one that a climb it cannot stop comes up into may turn up."""
+            return self._committed(x) * sense >= 0 or x in self._reversing or (sense > 0 and x in forced)
 
         def goes_with(x: int, sense: int, side: dict[int, set[int]]) -> bool:
             """Whether all of x's partners beyond it on that side go `sense`,
@@ -752,7 +771,8 @@ class Tcas:
                 target = float(min(max(target, s.min_altitude), s.max_altitude))
                 man = _Manoeuvre(sense, target, mates | (prev.intruders if prev else frozenset()), own,
                                  prev.cycles if same else 0, prev.reported if same else False, stack,
-                                 sense or (prev.committed if prev else 0))
+                                 sense or (prev.committed if prev else 0),
+                                 prev.settle if same else self._settle(x, sense))
             # In a stack of four or more, stay ALIM (and the third) beyond the
             # partners that go the same way (their targets were set first), kept or not.
             # (beyond one in its takeoff climb only if that target is where it

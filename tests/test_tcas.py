@@ -260,6 +260,30 @@ def test_an_aircraft_that_does_not_move_is_reported_but_not_reversed():
     assert [sid for sid, _ in reports] == [2] and "has not climbed" in reports[0][1]
 
 
+
+def test_a_copter_turning_its_climb_round_on_a_lossy_link_is_not_reversed_as_non_compliant():
+    """Soak seed 100095: a copter just relaunched in the air climbs toward its
+    standby point at 2.5 m/s and is told to descend; its DO_REPOSITION is
+    lost twice (resent each period) and reaches it 1.3 s later, then it needs
+    about a second at 2.5 m/s^2 to turn round. The checks counted all that
+    against it ("has not descended after 4 checks" at 2 s, and wrong-way
+    checks toward a reversal); the time the senses are chosen with (delay,
+    acceleration from its vertical speed) is not counted."""
+    rates = dict(climb_rate=2.5, sink_rate=1.5)
+    t = Tcas(S)
+    d = t.step(0.0, [track(1, -60, 0, 62, vx=15),
+                     Track(2, (40, 0, 55.0), (-10, 0, 2.5), 0.1, 80.0, **rates)])
+    assert senses(d) == {1: +1, 2: -1}
+    z1, z2 = 62.0, 55.0
+    for k in range(1, 9):
+        now = 0.5 * k
+        vz2 = min(2.5, max(-1.5, 2.5 - 2.5 * (now - 1.3)))      # the command took hold at 1.3 s
+        z1, z2 = z1 + 0.5 * 2.0, z2 + 0.5 * vz2
+        d = t.step(now, [track(1, -60 + 15 * now, 0, z1, vx=15, vz=2.0),
+                         Track(2, (40 - 10 * now, 0, z2), (-10, 0, vz2), 0.1, 80.0, **rates)])
+        assert not d.reversals and not d.noncompliant, (now, d.reversals, d.noncompliant)
+        assert senses(d) == {1: +1, 2: -1}
+
 # -- closed loop ----------------------------------------------------------------------
 @dataclass
 class Flyer:
