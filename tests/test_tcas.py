@@ -792,7 +792,8 @@ def takeoff_stack_senses(decisions, bound: set[int]) -> None:
     stop: the climber's own sense is its climb (not a descent it would not
     fly, and be reversed for once out of its takeoff), the upper of a pair
     over a climber does not descend, the lower of a pair under one does not
-    climb; no reversal."""
+    climb (unless it climbs ahead of another climber, and the one above
+    is then set to clear it); no reversal."""
     for d, ra_pairs in decisions:
         sn = senses(d)
         assert not d.reversals, f"reversal {d.reversals}"
@@ -803,11 +804,21 @@ def takeoff_stack_senses(decisions, bound: set[int]) -> None:
                 continue
             if low in bound:
                 assert sn[up] >= 0, f"{up} told {sn[up]} above climber {low}: {sn}"
-            if up in bound:
-                assert sn[low] <= 0, f"{low} told {sn[low]} under climber {up}: {sn}"
+            if up in bound and sn[low] > 0:
+                # only between two climbers, ahead of the lower one's climb, and
+                # with the upper one's advisory (taken after its takeoff) beyond it
+                squeezed = any(u == low and l_ in bound for u, l_ in ra_pairs)
+                gap = d.advisories[up].target_altitude - d.advisories[low].target_altitude
+                assert squeezed and gap >= S.alim - 1e-6, f"{low} told {sn[low]} under climber {up}: {sn}"
 
 
 @settings(max_examples=2 * EXAMPLES, deadline=None)
+# found exploring: one descending for a stack of three planes, onto a copter climbing out under it
+@example(kinds=["multirotor", "fixedwing", "fixedwing", "fixedwing"], n=4, climbers=1, heights=[20.0] * 4,
+         levels=[30.0, 42.0, 42.0, 42.0], headings=[0.0] * 4, t_cpa=8.0, miss=0.0)
+# found exploring: a copter between two planes climbing out climbs ahead of the lower one
+@example(kinds=["fixedwing", "fixedwing", "multirotor", "fixedwing"], n=3, climbers=2, heights=[20.0] * 4,
+         levels=[30.0, 54.0, 30.0, 30.0], headings=[0.0] * 4, t_cpa=13.0, miss=0.0)
 @given(kinds=st.lists(st.sampled_from(sorted(KINDS)), min_size=4, max_size=4), n=st.integers(3, 4),
        climbers=st.integers(1, 2), heights=st.lists(st.floats(20, 45), min_size=4, max_size=4),
        levels=st.lists(st.floats(30, 55), min_size=4, max_size=4),
