@@ -21,7 +21,9 @@ goes up (the lower descends, as in Paparazzi). One in its takeoff
 climb (MAV_LANDED_STATE_TAKEOFF) cannot follow an advisory (ArduPlane's
 NAV_TAKEOFF climbs to its altitude): it is not called non-compliant, the
 worse end of its path (staying, or keeping its climb) is assumed, and a pair
-with one such member is resolved at 2 x tau_ra. An aircraft with nobody in
+with one such member is resolved at 2 x tau_ra; its sense is its own climb,
+and one that its climb comes up into, in a stack too, climbs ahead of it
+(`_fixed_senses`). An aircraft with nobody in
 conflict above it climbs, one with nobody below it descends, one with conflicts on both
 sides holds its altitude. So within one cycle each aircraft has one sense
 for all its conflicts, the upper of every pair moves up relative to the
