@@ -21,7 +21,9 @@ goes up (the lower descends, as in Paparazzi). One in its takeoff
 climb (MAV_LANDED_STATE_TAKEOFF) cannot follow an advisory (ArduPlane's
 NAV_TAKEOFF climbs to its altitude): it is not called non-compliant, the
 worse end of its path (staying, or keeping its climb) is assumed, and a pair
-with one such member is resolved at 2 x tau_ra. An aircraft with nobody in
+with one such member is resolved at 2 x tau_ra; its sense is its own climb,
+and one that its climb comes up into, in a stack too, climbs ahead of it
+(`_fixed_senses`). An aircraft with nobody in
 conflict above it climbs, one with nobody below it descends, one with conflicts on both
 sides holds its altitude. So within one cycle each aircraft has one sense
 for all its conflicts, the upper of every pair moves up relative to the
@@ -92,6 +94,7 @@ class Track:
     sink_rate: float = 5.0     # TECS_SINK_MAX; a multirotor WPNAV_SPEED_UP/DN 2.5 and 1.5)
     follows: bool = True       # False during its takeoff climb (MAV_LANDED_STATE_TAKEOFF): ArduPlane's
                                # NAV_TAKEOFF climbs to its altitude whatever DO_CHANGE_ALTITUDE says
+    takeoff_altitude: float | None = None   # where that climb ends, when known (the planner's NAV_TAKEOFF)
 
 
 @dataclass(frozen=True)
@@ -114,6 +117,7 @@ class TcasDecision:
     reversals: list[tuple[int, int]] = field(default_factory=list)   # pairs whose senses swapped
     noncompliant: list[tuple[int, str]] = field(default_factory=list)   # (sysid, what it did)
     no_room: list[tuple[int, int]] = field(default_factory=list)     # pairs the band cannot part
+    climbing_out: list[int] = field(default_factory=list)   # in their takeoff climbs: the sense is their own
 
 
 @dataclass
@@ -136,8 +140,9 @@ class _Manoeuvre:
     start_alt: float
     cycles: int = 0
     reported: bool = False
-    stack: frozenset[tuple[int, int]] = frozenset()   # (partner, its sense) the target was set for
+    stack: frozenset[tuple] = frozenset()   # (partner, its sense, a climber's target) the target was set for
     committed: int = 0     # the last sense it moved with: a hold between keeps it (-1, 0, +1 is a reversal)
+    settle: int = 0        # checks it needs to turn its vertical speed round to the sense (not counted against it)
 
 
 @dataclass
@@ -160,6 +165,7 @@ class Tcas:
         self._reversing: set[int] = set()   # members of pairs reversed this cycle
         self._rates: dict[int, tuple[float, float]] = {}   # sysid -> (climb, sink) m/s this cycle
         self._bound: set[int] = set()       # sysids that cannot follow an advisory this cycle (takeoff)
+        self._takeoff: dict[int, float] = {}  # where those climbs end, when known
         self._anchored: set[int] = set()    # holders kept holding when a stack grew late (_holds_for_sooner)
         self._alt: dict[int, float] = {}
         self._vz: dict[int, float] = {}
@@ -289,6 +295,8 @@ class Tcas:
         planned = {t.sysid: t.planned_altitude for t in fresh}
         self._rates = {t.sysid: (t.climb_rate, t.sink_rate) for t in fresh}
         self._bound = {t.sysid for t in fresh if not t.follows}
+        self._takeoff = {t.sysid: t.takeoff_altitude for t in fresh
+                         if not t.follows and t.takeoff_altitude is not None}
         self._alt, self._vz, self._planned = alt, vz, planned
         new += self._multi_threat(keep, new, alt, vz, planned)
         self._check_compliance(keep, alt, vz, out)
@@ -307,6 +315,7 @@ class Tcas:
         senses, graph = self._senses(alt, out)
         self._advise(senses, graph, alt, planned, out)
         out.returning = sorted(before - set(self.manoeuvres))
+        out.climbing_out = sorted(self._bound & set(out.advisories))
         return out
 
     def _multi_threat(self, pairs: dict[tuple[int, int], _Pair], new: list[tuple[float, tuple[int, int]]],
@@ -465,11 +474,69 @@ class Tcas:
 
     def _own_path(self, x: int, ahead: float) -> float:
         """Where x will be `ahead` s from now on its own path: its vertical
-        speed, up to its planned level (one climbing out to its mission)."""
-        z, goal = self._alt[x] + self._vz[x] * ahead, self._planned.get(x)
-        if goal is not None and (goal - self._alt[x]) * self._vz[x] > 0:
-            z = min(z, goal) if self._vz[x] > 0 else max(z, goal)
+        speed, up to its planned level. One in its takeoff climb climbs at
+        its type's climb rate (or faster if it reports so; from a standstill
+        on its takeoff roll too) to its takeoff altitude, or on to its
+        planned level if that is higher (its mission's, until its advisory
+        reaches it after the takeoff)."""
+        z0, vz, goal = self._alt[x], self._vz[x], self._planned.get(x)
+        if x in self._bound and goal is not None:
+            goal = max(goal, self._takeoff.get(x, goal))
+            if goal > z0:
+                return min(z0 + max(vz, self._rates[x][0]) * ahead, goal)
+        z = z0 + vz * ahead
+        if goal is not None and (goal - z0) * vz > 0:
+            z = min(z, goal) if vz > 0 else max(z, goal)
         return z
+
+    def _fixed_senses(self, g: "_Graph", alt: dict[int, float],
+                      senses: dict[int, int]) -> tuple[dict[int, int], set[int]]:
+        """Senses that are given, not chosen: one in its takeoff climb climbs
+        (holds once levelling at its takeoff altitude) whatever it is told,
+        and one above it that its climb comes up into (its path at their
+        closest approach, as for a pair, within ALIM and the third of where
+        that one is, or descends to by then) must climb ahead of it, turning
+        round if it was descending: a hold or a descent there meets
+        the climb (soak seed 100104). So, up the stack, must one above those,
+        within ALIM and the third of where they climb to. Returns (the
+        climbers' senses, the ones that must climb)."""
+        s = self.s
+        fixed = {x: (+1 if self._own_path(x, HUGE) > alt[x] + CO_ALTITUDE else 0)
+                 for x in g.members if x in self._bound and x in alt}
+        if not any(fixed.values()):
+            return fixed, set()
+        gap = s.alim * (1 + BEYOND)
+        reach: dict[int, float] = {}       # how high a climber (its path) or one ahead of it gets
+        forced: set[int] = set()
+        for x in sorted(g.members, key=lambda m: g.depth(m, g.below)):
+            if x in fixed or x not in alt:
+                continue
+            need, low = -HUGE, alt[x]
+            for j in g.below.get(x, ()):
+                tau = min(max(self.pairs[(min(x, j), max(x, j))].tau, 0.0), s.tau_ta)
+                if fixed.get(j, 0) > 0:
+                    need = max(need, self._own_path(j, tau) + gap)
+                elif j in reach:
+                    need = max(need, reach[j] + gap)
+                else:
+                    continue
+                if senses.get(x, 0) < 0:
+                    low = min(low, max(_response(alt[x], self._vz[x], -1, tau, *self._rates[x]),
+                                       s.min_altitude))
+            if need > low:
+                forced.add(x)
+                reach[x] = need
+        return fixed, forced
+
+    def _settle(self, x: int, sense: int) -> int:
+        """Checks an aircraft told `sense` needs before it can be moving its
+        way, as the senses are chosen (`_response`): the command's delay,
+        then its vertical speed against the sense taken out at
+        RESPONSE_ACCEL. A copter climbing at 2.5 m/s toward its standby
+        point and told to descend needs 1.3 s, which the compliance checks
+        had counted against it (soak seed 100095)."""
+        against = max(0.0, -sense * self._vz.get(x, 0.0))
+        return int((RESPONSE_DELAY + against / RESPONSE_ACCEL) / self.s.period)
 
     def _committed(self, x: int) -> int:
         """The sense x moves with in its resolution, kept through a hold
@@ -505,8 +572,8 @@ class Tcas:
             gap_rate = vz[upper] - vz[lower]      # < 0: the vertical gap is closing
             for me in key:
                 man = self.manoeuvres.get(me)
-                if man is None or man.sense == 0 or me in self._bound:
-                    pair.wrong[me] = 0     # (one in its takeoff climb is not disobeying)
+                if man is None or man.sense == 0 or me in self._bound or man.cycles < man.settle:
+                    pair.wrong[me] = 0     # (one in its takeoff climb, or still turning round, is not disobeying)
                     continue
                 # against its sense, and not merely settling back onto a target
                 # it overshot (a weakened advisory, an altitude loop's overshoot)
@@ -529,7 +596,7 @@ class Tcas:
                 continue
             man.cycles += 1
             moved = (alt[me] - man.start_alt) * man.sense
-            if (man.cycles >= s.reversal_cycles and moved < PROGRESS
+            if (man.cycles >= s.reversal_cycles + man.settle and moved < PROGRESS
                     and man.sense * vz[me] <= 0 and abs(man.target - alt[me]) > 1.0):
                 man.reported = True
                 out.noncompliant.append((me, f"has not {'climbed' if man.sense > 0 else 'descended'} "
@@ -561,6 +628,9 @@ class Tcas:
                 self._anchored.add(x)
             else:
                 senses[x] = (down > up) - (down < up)
+        fixed, forced = self._fixed_senses(g, alt, senses)
+        senses.update(fixed)
+        senses.update({x: +1 for x in forced})
         margin = s.alim / 3
 
         def room(x: int, sense: int) -> bool:
@@ -570,8 +640,9 @@ class Tcas:
 
         def may(x: int, sense: int) -> bool:
             """Whether x may go `sense` without reversing the sense it has
-            moved with in this resolution (a hold between does not reset it)."""
-            return self._committed(x) * sense >= 0 or x in self._reversing
+            moved with in this resolution (a hold between does not reset it);
+            one that a climb it cannot stop comes up into may turn up."""
+            return self._committed(x) * sense >= 0 or x in self._reversing or (sense > 0 and x in forced)
 
         def goes_with(x: int, sense: int, side: dict[int, set[int]]) -> bool:
             """Whether all of x's partners beyond it on that side go `sense`,
@@ -579,6 +650,8 @@ class Tcas:
             return all(senses[j] == sense for j in side.get(x, ())) and may(x, sense)
 
         for x in g.members:
+            if x in fixed:
+                continue           # it flies its takeoff whatever it is told
             man = self.manoeuvres.get(x)
             if not may(x, senses[x]):
                 senses[x] = 0      # a new place in a deep stack weakens a sense, never reverses it
@@ -587,14 +660,18 @@ class Tcas:
         for upper, lower in g.edges:
             if senses[upper] > senses[lower] or (senses[upper] == senses[lower] != 0):
                 continue
-            if not g.below.get(lower) and room(lower, -1) and may(lower, -1):
+            if fixed.get(lower, 0) > 0 and upper not in forced:
+                continue           # above the climb's reach: it need not climb ahead of it
+            free_l, free_u = lower not in fixed, upper not in fixed
+            if free_l and not g.below.get(lower) and room(lower, -1) and may(lower, -1):
                 senses[lower] = -1
-            elif not g.above.get(upper) and room(upper, +1) and may(upper, +1):
+            elif free_u and not g.above.get(upper) and room(upper, +1) and may(upper, +1):
                 senses[upper] = +1
-            elif goes_with(lower, -1, g.below) and room(lower, -1):
+            elif free_l and lower not in forced and goes_with(lower, -1, g.below) and room(lower, -1):
                 senses[lower] = -1     # a deep stack: it descends above the ones that descend under it
-            elif goes_with(upper, +1, g.above) and room(upper, +1):
-                senses[upper] = +1
+            elif free_u and (goes_with(upper, +1, g.above) or lower in fixed or lower in forced) \
+                    and room(upper, +1) and may(upper, +1):
+                senses[upper] = +1     # (over a climber: ahead of it)
             else:
                 out.no_room.append((min(upper, lower), max(upper, lower)))
         return senses, g
@@ -631,7 +708,8 @@ class Tcas:
             prev = self.manoeuvres.get(x)
             mates = frozenset(g.above.get(x, set()) | g.below.get(x, set()))
             same = prev is not None and prev.sense == sense
-            stack = frozenset((j, senses.get(j, 0)) for j in mates)
+            # (and the target of one climbing out under it, which it is set around)
+            stack = frozenset((j, senses.get(j, 0), targets.get(j) if j in self._bound else None) for j in mates)
             if prev is not None and (x not in alt or (same and stack == prev.stack)):
                 # not heard (coast on what it was told), or nothing changed around it
                 man = prev if same else _Manoeuvre(sense, prev.target, mates, prev.start_alt,
@@ -656,6 +734,10 @@ class Tcas:
                         tau = self.pairs[(min(x, j), max(x, j))].tau
                         # (and the third: we make all of the separation alone)
                         ends = (alt[j], self._own_path(j, min(max(tau, 0.0), s.tau_ta)))
+                        if sense > 0 and senses.get(j) == sense and j in targets and g.below.get(j):
+                            # and its advisory, taken once out of its takeoff, where it
+                            # climbs clear of ones under it
+                            ends += (targets[j],)
                         return (max(ends) if sense > 0 else min(ends)) + sense * s.alim * BEYOND
                     if senses.get(j) == sense and j in targets:
                         return targets[j] + sense * s.alim * BEYOND
@@ -663,7 +745,13 @@ class Tcas:
                         return alt[j] + sense * s.alim * BEYOND
                     return alt.get(j)
 
-                if sense > 0:
+                ends_climb = x in self._bound and sense > 0 and not g.below.get(x)
+                if ends_climb:
+                    # deaf, nobody under it: its advisory is where its takeoff
+                    # takes it, and it stays there once out of it (the others
+                    # are set around its climb)
+                    target = max(self._takeoff.get(x, planned[x]), alt[x])
+                elif sense > 0:
                     known = [z for j in g.below.get(x, ()) if (z := level(j)) is not None]
                     target = max(planned[x], max([own, *known]) + s.alim)
                 elif sense < 0:
@@ -671,7 +759,7 @@ class Tcas:
                     target = min(planned[x], min([own, *known]) - s.alim)
                 else:
                     target = prev.target if prev is not None and prev.sense == 0 else own
-                if same:
+                if same and not ends_climb:
                     # A changed stack may need less of it (weaken, as TCAS II
                     # does), but not back past where it is now, nor nearer
                     # than ALIM and the third to where a partner it must pass
@@ -685,16 +773,21 @@ class Tcas:
                 target = float(min(max(target, s.min_altitude), s.max_altitude))
                 man = _Manoeuvre(sense, target, mates | (prev.intruders if prev else frozenset()), own,
                                  prev.cycles if same else 0, prev.reported if same else False, stack,
-                                 sense or (prev.committed if prev else 0))
+                                 sense or (prev.committed if prev else 0),
+                                 prev.settle if same else self._settle(x, sense))
             # In a stack of four or more, stay ALIM (and the third) beyond the
             # partners that go the same way (their targets were set first), kept or not.
+            # (beyond one in its takeoff climb only if that target is where it
+            # climbs clear of ones under it: else level() has its path, as for a pair)
             if sense > 0:
-                floor = [targets[j] + s.alim * (1 + BEYOND) for j in g.below.get(x, ()) if senses.get(j) == sense and j in targets]
+                floor = [targets[j] + s.alim * (1 + BEYOND) for j in g.below.get(x, ())
+                         if senses.get(j) == sense and j in targets and (j not in self._bound or g.below.get(j))]
                 if floor and man.target < max(floor):
                     man = replace(man, target=float(min(max(floor), s.max_altitude)),
                                   intruders=man.intruders | mates)
             elif sense < 0:
-                roof = [targets[j] - s.alim * (1 + BEYOND) for j in g.above.get(x, ()) if senses.get(j) == sense and j in targets]
+                roof = [targets[j] - s.alim * (1 + BEYOND) for j in g.above.get(x, ())
+                        if senses.get(j) == sense and j in targets and j not in self._bound]
                 if roof and man.target > min(roof):
                     man = replace(man, target=float(max(min(roof), s.min_altitude)),
                                   intruders=man.intruders | mates)
@@ -723,7 +816,8 @@ class Tcas:
             moved = False
             for upper, lower in g.edges:
                 su, sl = senses.get(upper), senses.get(lower)
-                if su != sl or su == 0 or upper not in manoeuvres or lower not in manoeuvres:
+                if su != sl or su == 0 or upper not in manoeuvres or lower not in manoeuvres \
+                        or self._bound & {upper, lower}:
                     continue
                 tu, tl = manoeuvres[upper].target, manoeuvres[lower].target
                 if tu - tl >= alim * (1 + BEYOND) - 1e-6:
