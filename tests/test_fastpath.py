@@ -7,7 +7,7 @@ import math
 import random
 
 from planner.clock import MissionClock
-from planner.link.fastpath import decode_single
+from planner.link.fastpath import decode_single, peek_transfer
 from planner.link.hub import Hub
 from planner.link.wire import MAV, MissionItem
 
@@ -88,3 +88,21 @@ def test_the_hub_counts_a_hot_frame_with_a_bad_crc_as_bad_and_hears_a_good_one()
     hub._on_datagram(link, good, ("127.0.0.1", 5))
     assert [m.get_type() for m in heard] == ["MISSION_REQUEST_INT"] and heard[0].seq == 7
     assert hub.routes[4].address == ("127.0.0.1", 5)
+
+
+def test_peek_reads_the_fields_the_hub_checks_before_answering_early():
+    rng = random.Random(5)
+    for seq in range(300):
+        enc = MAV.MAVLink(None, srcSystem=rng.randrange(1, 256), srcComponent=rng.randrange(256))
+        enc.seq = seq % 256
+        for msg in _hot(rng):
+            frame = msg.pack(enc)
+            peeked = peek_transfer(frame)
+            if msg.get_type() == "MISSION_REQUEST":
+                assert peeked is None     # not answered early: the usual path
+                continue
+            m = decode_single(frame)
+            assert peeked == (m.get_msgId(), m.get_srcSystem(), m.get_srcComponent(), m.seq, m.target_system,
+                              m.target_component, m.mission_type)
+            bad = frame[:-1] + bytes([frame[-1] ^ 1])
+            assert peek_transfer(bad) is None and peek_transfer(frame + frame) is None

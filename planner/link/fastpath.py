@@ -12,6 +12,8 @@ CRC, another type) goes to the peer's parser as before.
 """
 from __future__ import annotations
 
+import struct
+
 from .wire import MAV, frame_crc
 
 _TYPES = {kind.id: (kind, bytes((kind.crc_extra,)), tuple(kind.orders))
@@ -49,3 +51,39 @@ def decode_single(data: bytes):
     msg._crc = crc
     msg._header = MAV.MAVLink_header(msgid, 0, data[3], data[1], data[4], data[5], data[6])
     return msg
+
+
+def _offsets(kind) -> tuple[int, int, int, int]:
+    """Byte offsets of seq, target_system, target_component and mission_type
+    in `kind`'s payload (fields in wire order, none an array)."""
+    fmt = kind.native_format.decode()[1:]
+    at = {name: struct.calcsize("<" + fmt[:i]) for i, name in enumerate(kind.ordered_fieldnames)}
+    return at["seq"], at["target_system"], at["target_component"], at["mission_type"]
+
+
+_PEEK = {kind.id: (crc_extra, kind.unpacker.size, _offsets(kind))
+         for kind, crc_extra, _ in (_TYPES[MAV.MAVLINK_MSG_ID_MISSION_REQUEST_INT],
+                                    _TYPES[MAV.MAVLINK_MSG_ID_MISSION_ITEM_INT])}
+
+
+def peek_transfer(data: bytes) -> tuple[int, int, int, int, int, int, int] | None:
+    """(msgid, sysid, compid, seq, target_system, target_component,
+    mission_type) of `data` when it is one unsigned MAVLink 2 frame of
+    MISSION_REQUEST_INT or MISSION_ITEM_INT with a good CRC, else None:
+    what the hub needs to answer a transfer's step before decoding it
+    (decode_single builds the whole message afterwards)."""
+    n = len(data)
+    if n < 12 or data[0] != 0xFD or data[2] != 0 or n != data[1] + 12:
+        return None
+    msgid = data[7] | data[8] << 8 | data[9] << 16
+    known = _PEEK.get(msgid)
+    if known is None:
+        return None
+    crc_extra, size, (seq_at, ts_at, tc_at, mt_at) = known
+    if frame_crc(data[1:-2] + crc_extra) != data[-2] | data[-1] << 8:
+        return None
+    payload = data[10:-2]
+    if len(payload) < size:
+        payload = payload + bytes(size - len(payload))   # MAVLink 2 trailing zeros
+    return (msgid, data[5], data[6], payload[seq_at] | payload[seq_at + 1] << 8, payload[ts_at],
+            payload[tc_at], payload[mt_at])

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
 from ..clock import MissionClock
-from .fastpath import decode_single
+from .fastpath import decode_single, peek_transfer
 from .signing import Signing
 from .tlog import TlogWriter
 from .transport import Address, Transport, open_transport
@@ -199,12 +199,46 @@ class Hub:
             messages.append(more)
         return messages
 
+    def _answer_early(self, transport: Transport, data: bytes, address: Address | None):
+        """Send a transfer's next step before the datagram that asks for it is
+        decoded, when every check that must come before acting on it can be
+        made on its bytes: one unsigned frame with a good CRC (no signing
+        configured), from the autopilot at its vehicle's route, addressed to
+        us, for the one transaction in flight with that vehicle, whose answer
+        prefetch has packed (`quick`). Returns (message, frame) sent, or
+        None: then nothing was sent and the datagram takes the usual path,
+        which runs in full either way (routes, tlog, taps, handle, prefetch,
+        subscribers). The vehicle's round trip starts ~10 us sooner."""
+        peek = peek_transfer(data)
+        if peek is None:
+            return None
+        msgid, src, comp, seq, target_system, target_component, mission_type = peek
+        txns = self._by_target.get(src)
+        route = self.routes.get(src)
+        if (txns is None or len(txns) != 1 or route is None or comp != AUTOPILOT_COMPID
+                or route.transport is not transport or route.address != address
+                or target_system not in (0, self.sysid) or target_component not in (0, self.compid)):
+            return None
+        parser = self._parsers.get((id(transport), address))
+        if parser is not None and parser.buf_len():
+            return None   # the peer's parser holds part of a frame: let it decide
+        quick = getattr(txns[0], "quick", None)
+        reply = quick(msgid, seq, src, comp, mission_type) if quick is not None else None
+        if reply is None:
+            return None
+        frame = self.pack(reply)
+        transport.send(frame, address)
+        self.sent += 1
+        return reply, frame
+
     def _on_datagram(self, transport: Transport, data: bytes, address: Address | None) -> None:
+        early = self._answer_early(transport, data, address) if (
+            self.signing is None and self._by_target) else None
         try:
             messages = self._parse(transport, address, data)
         except Exception:   # pymavlink raises on some corrupt input even when robust
             self.bad_packets += 1
-            return
+            messages = []
         now = self.clock.now()
         finished = False
         for msg in messages:
@@ -232,7 +266,13 @@ class Hub:
                 continue
             for txn in tuple(self._by_target.get(src, ())):
                 if not txn.done:
-                    self._send_all(src, txn.handle(msg, now))
+                    out = txn.handle(msg, now)
+                    if early is not None and out and out[0] is early[0]:
+                        # sent already: recorded now, after the frame it answers
+                        if self.tlog is not None:
+                            self.tlog.write(early[1])
+                        out, early = out[1:], None
+                    self._send_all(src, out)
                     finished |= txn.done
                     # the answer is out: ready the next one while the vehicle works
                     ahead = getattr(txn, "prefetch", None)
@@ -240,6 +280,10 @@ class Hub:
                         ahead()
             for callback in self._subscribers:
                 callback(msg)
+        if early is not None:   # quick() promised handle()'s answer: a bug if not
+            log.error("answered %s early but the transaction did not", early[0].get_type())
+            if self.tlog is not None:
+                self.tlog.write(early[1])
         if finished:
             self._reap()
 

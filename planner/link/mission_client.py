@@ -24,6 +24,8 @@ MAX_RETRIES = 5
 # rarely get through. 7.5 s stays within ArduPilot's 8 s upload timeout.
 GIVE_UP = MAX_RETRIES * ACK_TIMEOUT
 COUNT_RESEND = 2 * ITEM_TIMEOUT   # MISSION_COUNT / REQUEST_LIST until the first answer
+_REQUEST_INT = MAV.MAVLINK_MSG_ID_MISSION_REQUEST_INT
+_ITEM_INT = MAV.MAVLINK_MSG_ID_MISSION_ITEM_INT
 
 
 class TransferResult(enum.Enum):
@@ -143,6 +145,18 @@ class MissionUpload(_Transaction):
         if seq + 1 < len(self.items) and not self._ready:
             self._ready[seq + 1] = prepare(self.items[seq + 1].to_message(
                 self.target_system, self.target_component, seq + 1, self.mission_type))
+
+    def quick(self, msgid: int, seq: int, src: int, comp: int, mission_type: int):
+        """The answer handle() will give to a MISSION_REQUEST_INT with these
+        fields, when prefetch already packed it, else None. The hub sends it
+        before decoding the request, then runs handle() as usual (which
+        returns this very message): the vehicle starts on the next step while
+        the bookkeeping runs here."""
+        if (msgid != _REQUEST_INT or self.outcome is not None or src != self.target_system
+                or (self.target_component and comp != self.target_component)
+                or mission_type != self.mission_type or not 0 <= seq < len(self.items)):
+            return None
+        return self._ready.get(seq)
 
     @property
     def _all_sent(self) -> bool:
@@ -330,6 +344,17 @@ class MissionDownload(_Transaction):
         if self.count is not None and seq < self.count and not self._ready:
             self._ready[seq] = prepare(MAV.MAVLink_mission_request_int_message(
                 self.target_system, self.target_component, seq, self.mission_type))
+
+    def quick(self, msgid: int, seq: int, src: int, comp: int, mission_type: int):
+        """The request handle() will send after a MISSION_ITEM_INT with
+        these fields (the next item's), when prefetch already packed it, else
+        None (see MissionUpload.quick). Not the last item: its answer is the ACK."""
+        if (msgid != _ITEM_INT or self.outcome is not None or self.count is None
+                or seq != len(self.received) or seq + 1 >= self.count or src != self.target_system
+                or (self.target_component and comp != self.target_component)
+                or mission_type != self.mission_type):
+            return None
+        return self._ready.get(seq + 1)
 
     def start(self, now: float) -> list:
         self.deadline = now + COUNT_RESEND
