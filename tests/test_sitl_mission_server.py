@@ -149,3 +149,20 @@ def test_other_targets_ignored_and_mission_item_float_accepted():
     out = srv.handle(g.wire(mav.MAVLink_mission_item_message(1, 1, 1, 3, 16, 0, 1, 0, 0, 0, 0, 43.51, 1.41, 40, 0)), 0)
     assert out[0].type == ACCEPTED
     assert abs(srv.items[1].x - 435100000) < 50 and srv.items[1].z == 40   # float32 on the wire
+
+
+def test_a_download_request_reads_one_item_not_a_copy_of_the_mission():
+    """Each MISSION_REQUEST_INT answered from the stored list in place: a
+    copy per request (with the home rebuilt) made a 1000-item download
+    quadratic in the SITL. Seq 0 is still the current home."""
+    homes = []
+    srv, g = MissionServer(1, lambda: homes.append(1) or HOME), FakeGCS()
+    items = _items(200)           # home + 200
+    assert _upload(srv, g, items)[0].type == ACCEPTED
+    srv.handle(g.wire(mav.MAVLink_mission_request_list_message(1, 1, 0)), 1.0)
+    homes.clear()
+    got = [srv.handle(g.wire(mav.MAVLink_mission_request_int_message(1, 1, s, 0)), 1.0)[0] for s in range(201)]
+    assert [m.seq for m in got] == list(range(201)) and got[0].x == HOME.x
+    assert [m.x for m in got[1:]] == [it.x for it in items[1:]]
+    assert len(homes) == 1     # seq 0's
+    assert _types(srv.handle(g.wire(mav.MAVLink_mission_request_int_message(1, 1, 201, 0)), 1.0)) == ["MISSION_ACK"]

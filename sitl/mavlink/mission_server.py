@@ -187,6 +187,15 @@ class MissionServer:
     def stored(self, mtype: int) -> list[MissionItem]:
         return self.items if mtype == MISSION else self._other[mtype]
 
+    def _stored_item(self, mtype: int, seq: int) -> MissionItem | None:
+        """stored(mtype)[seq], or None out of range, without building the
+        list: a download asks once per item, and copying a 1000-item mission
+        each time made it quadratic."""
+        items = self._items if mtype == MISSION else self._other[mtype]
+        if not 0 <= seq < len(items):
+            return None
+        return self._home() if mtype == MISSION and seq == 0 else items[seq]
+
     def _commit(self, mtype: int, items: list[MissionItem]) -> None:
         if mtype == MISSION:
             self._items = [self._home()] + list(items[1:])
@@ -231,10 +240,9 @@ class MissionServer:
         if t in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
             if self._receiving(mtype):
                 return [self._ack(peer, DENIED, mtype)]
-            items = self.stored(mtype)
-            if not 0 <= m.seq < len(items):
+            it = self._stored_item(mtype, m.seq)
+            if it is None:
                 return [self._ack(peer, INVALID_SEQUENCE, mtype)]
-            it = items[m.seq]
             z = 0.0 if mtype == FENCE else it.z          # ArduPilot stores no fence altitude
             frame = it.frame if mtype == MISSION else (3 if mtype == RALLY else it.frame)
             seq = it.seq + 1 if FAULTS.wrong_seq and mtype == MISSION and it.seq >= 1 else it.seq
