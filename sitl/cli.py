@@ -193,7 +193,7 @@ async def _amain(ns: argparse.Namespace) -> int:
         def on_message(m, link, v=v):
             out = v.handle(m, fleet.t)
             if out:
-                send_all(links[v.sysid], out)
+                send_all(links[v.sysid], out, link)
 
         signing = VehicleSigning(ns.secret, clock.unix_wall) if ns.secret else None
         lst = []

@@ -103,16 +103,20 @@ class Link(asyncio.DatagramProtocol):
         return f"{self.name}={loc}->{self.dest[0]}:{self.dest[1]}" if self.dest else f"{self.name}={loc}"
 
 
-def send_all(links: list[Link], msgs: list) -> None:
+def send_all(links: list[Link], msgs: list, first: Link | None = None) -> None:
     """Send msgs on every link of one vehicle, packing each message once.
 
     The links of a vehicle share one header (sysid, compid 1, MAVLink 2, signed or not),
     so the same bytes go to every link and peer; the sequence number is the first
     link's and counts per vehicle, not per link (MAVLink allows this; a receiver
-    sees no gaps on any link because every message goes to all of them)."""
+    sees no gaps on any link because every message goes to all of them).
+    `first`: the link an answer's request came in on goes first (ArduPilot
+    answers on that channel alone), so a client on a later link does not wait
+    for sends to the others, to a port nobody may be listening on."""
     if not msgs or not links:
         return
-    sinks = [(ln.transport.sendto, t) for ln in links if ln.transport is not None for t in ln.targets()]
+    order = links if first is None or first is links[0] else [first] + [ln for ln in links if ln is not first]
+    sinks = [(ln.transport.sendto, t) for ln in order if ln.transport is not None for t in ln.targets()]
     if not sinks:
         return
     packer, signing = links[0].mav, links[0].signing
