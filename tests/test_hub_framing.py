@@ -55,3 +55,26 @@ def test_a_prepared_payload_frames_as_a_fresh_pack():
             fresh = frame_v2(msg, seq % 256, 255, 190)
             assert frame_v2(prepare(msg), seq % 256, 255, 190) == fresh
             assert frame_v2(msg, (seq + 7) % 256, 255, 190)[10:-2] == fresh[10:-2]   # the same body
+
+
+def test_every_plain_message_of_the_dialect_frames_as_pymavlink_packs_it():
+    """payload_v2 hands a message without arrays or strings straight to its
+    struct, in wire order: the same bytes as its generated pack() for every
+    such class of the dialect, fields at random within their types."""
+    rng = random.Random(8)
+    ranges = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 32767), "uint16_t": (0, 65535),
+              "int32_t": (-(1 << 31), (1 << 31) - 1), "uint32_t": (0, (1 << 32) - 1),
+              "int64_t": (-(1 << 63), (1 << 63) - 1), "uint64_t": (0, (1 << 64) - 1)}
+    enc = MAV.MAVLink(None, srcSystem=255, srcComponent=190)
+    plain = 0
+    for kind in MAV.mavlink_map.values():
+        if any(n != 1 for n in kind.lengths) or any(t.startswith("char") for t in kind.fieldtypes):
+            continue
+        plain += 1
+        for _ in range(3):
+            values = [rng.choice([0, rng.randint(*ranges[t])]) if t in ranges else rng.choice([0.0, rng.random()])
+                      for t in kind.fieldtypes]
+            msg = kind(*values)
+            enc.seq = 9
+            assert frame_v2(msg, 9, 255, 190) == msg.pack(enc), kind.msgname
+    assert plain > 100

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from operator import attrgetter
+from typing import Any, Callable
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
@@ -51,9 +53,13 @@ class MissionItem:
 
     @classmethod
     def from_message(cls, msg: mavlink.MAVLink_message) -> "MissionItem":
-        return cls(command=msg.command, frame=msg.frame, param1=msg.param1,
-                   param2=msg.param2, param3=msg.param3, param4=msg.param4,
-                   x=msg.x, y=msg.y, z=msg.z, autocontinue=msg.autocontinue)
+        # the frozen dataclass's __init__ sets each field through
+        # object.__setattr__: a third of a download step's bookkeeping
+        item = object.__new__(cls)
+        item.__dict__.update(command=msg.command, frame=msg.frame, param1=msg.param1,
+                             param2=msg.param2, param3=msg.param3, param4=msg.param4,
+                             x=msg.x, y=msg.y, z=msg.z, autocontinue=msg.autocontinue)
+        return item
 
 
 def enum_name(enum: str, value: int) -> str:
@@ -68,17 +74,39 @@ def _payload(mav, crc_extra: int, payload: bytes, force_mavlink1: bool = False) 
     return payload
 
 
+def _plain_fields(kind: type) -> Callable[[Any], tuple] | None:
+    """For a message class whose generated pack() hands its fields to its
+    struct unchanged (no arrays, no strings), a getter of those fields in
+    wire order; else None (pack() itself is called)."""
+    if any(n != 1 for n in kind.lengths) or any(t.startswith("char") for t in kind.fieldtypes):
+        return None
+    names = kind.ordered_fieldnames
+    return attrgetter(*names) if len(names) > 1 else (lambda m, n=names[0]: (getattr(m, n),))
+
+
+_PLAIN: dict[type, Callable[[Any], tuple] | None] = {}
+
+
 def payload_v2(msg) -> bytes:
-    """`msg`'s MAVLink 2 payload, trailing zero bytes truncated: built by the
-    message's own generated pack(), or the one prepare() kept."""
+    """`msg`'s MAVLink 2 payload, trailing zero bytes truncated: the one
+    prepare() kept, or packed as the message's own generated pack() packs it
+    (its struct, straight from the fields when pack() does nothing else)."""
     body = msg.__dict__.get(_PREPARED)
     if body is not None:
         return body
-    msg._pack = _payload
+    kind = type(msg)
     try:
-        payload = msg.pack(None)
-    finally:
-        del msg._pack
+        fields = _PLAIN[kind]
+    except KeyError:
+        fields = _PLAIN[kind] = _plain_fields(kind)
+    if fields is not None:
+        payload = kind.unpacker.pack(*fields(msg))
+    else:
+        msg._pack = _payload
+        try:
+            payload = msg.pack(None)
+        finally:
+            del msg._pack
     return payload[:max(1, len(payload.rstrip(b"\0")))]   # MAVLink 2 truncates trailing zero bytes
 
 
