@@ -176,3 +176,12 @@ def test_no_early_answer_to_an_unsigned_request_on_a_signed_link():
         return len(link.sent) - sent
 
     assert asyncio.run(run()) == 0 and hub.unauthenticated == 3
+
+
+def test_answer_early_off_restores_the_old_order(monkeypatch):
+    """hub.ANSWER_EARLY = False: each step is answered after the request
+    went through routes, tlog and taps, as before."""
+    import planner.link.hub as hub_module
+    monkeypatch.setattr(hub_module, "ANSWER_EARLY", False)
+    request = MAV.MAVLink_mission_request_int_message(255, 190, 1, 0)
+    assert _one_request(Hub(MissionClock(1.0)), RecordingTransport(), request) == (0, 1)

@@ -37,6 +37,12 @@ MIN_RESEND_WALL = 0.15
 # may take its sysid over (three missed heartbeats); until then the other
 # sender's frames are ignored (Hub._learn_route).
 ROUTE_HOLD = 3.0
+# Answer a mission transfer's step before decoding the frame that asks for it
+# (Hub._answer_early): the vehicle starts on it 5-8 us sooner, which pays when
+# it runs on a core of its own. When every core is busy (2 cores, load 4-5)
+# the scheduler puts the woken vehicle beside the planner's bookkeeping and
+# 1000-item transfers measured 5-10 % slower; False restores the old order.
+ANSWER_EARLY = True
 
 
 class Transaction(Protocol):
@@ -233,7 +239,7 @@ class Hub:
 
     def _on_datagram(self, transport: Transport, data: bytes, address: Address | None) -> None:
         early = self._answer_early(transport, data, address) if (
-            self.signing is None and self._by_target) else None
+            ANSWER_EARLY and self.signing is None and self._by_target) else None
         try:
             messages = self._parse(transport, address, data)
         except Exception:   # pymavlink raises on some corrupt input even when robust
