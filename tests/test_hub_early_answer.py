@@ -133,12 +133,13 @@ def _one_request(hub: Hub, link: RecordingTransport, request, address=VEHICLE, t
         hub._on_datagram(link, v.frame(MAV.MAVLink_mission_request_int_message(255, 190, 0, 0)), VEHICLE)
         before = len(link.sent)
         hub._on_datagram(link, v.frame(request), address)
+        after = len(link.sent)   # before the cancels below send their MISSION_ACK CANCELLED
         for t in tasks:
             t.cancel()
-        return before
+        return before, after
 
-    before = asyncio.run(run())
-    return (heard[0] - before if heard else -1), len(link.sent) - before
+    before, after = asyncio.run(run())
+    return (heard[0] - before if heard else -1), after - before
 
 
 def test_no_early_answer_when_a_check_on_the_frame_fails():
