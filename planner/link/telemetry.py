@@ -26,6 +26,7 @@ class VehicleState:
     vx: float = 0.0   # east m/s
     vy: float = 0.0   # north m/s
     vz: float = 0.0   # up m/s
+    heading: float = float("nan")   # degrees from north (GLOBAL_POSITION_INT.hdg; NaN: not given)
     position_time: float = -1.0
     battery_remaining: int = -1
     battery_time: int = 0        # BATTERY_STATUS.time_remaining, s (0 = not estimated)
@@ -107,6 +108,7 @@ class FleetTelemetry:
             s.x, s.y = self.origin.to_local(msg.lat / 1e7, msg.lon / 1e7)
             s.alt = msg.relative_alt / 1000.0
             s.vx, s.vy, s.vz = msg.vy / 100.0, msg.vx / 100.0, -msg.vz / 100.0
+            s.heading = msg.hdg / 100.0 if msg.hdg != 65535 else float("nan")
             s.position_time = now
         elif kind == "BATTERY_STATUS":
             s.battery_remaining, s.charge_state = msg.battery_remaining, msg.charge_state

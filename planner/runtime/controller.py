@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from ..allocation import Candidate, Job, allocate
 from ..clock import MissionClock
 from ..coverage import Lane, lanes_length, plan_split, polygon_lanes, should_split, turn_radius
+from ..departures import Airspace, Traffic, climb_out_length, conflicts, departure
 from ..errors import MavcoopError
 from ..geo import GeoOrigin
 from ..link.command_client import CommandOutcome, CommandTransaction
@@ -24,7 +25,7 @@ from ..link.wire import AUTOPILOT_COMPID, MAV, enum_name
 from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, SurveyTask, TaskStatus
 from ..profiles import Here, UnsupportedAutopilot, profile_for
 from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, route_timing
-from .avoidance import AdvisoryRecord, Avoidance
+from .avoidance import ADVISORY_RATES, AdvisoryRecord, Avoidance
 from .crashes import describe, watch
 from .landing import FieldTower
 from .lost_link import deconflicted_altitude, passes_near
@@ -37,7 +38,7 @@ from .timeline import Timeline
 CONTROL_PERIOD = 0.2      # mission seconds between control cycles
 LAUNCH_ATTEMPTS = 4       # standby uploads + launch commands before an aircraft is counted out
 LAUNCH_RETRY_WAIT = 3.0   # mission seconds between two launch attempts
-DEPARTURE_WAIT = 60.0     # mission seconds a launch waits at most for its departure to clear
+DEPARTURE_WAIT = 60.0     # mission seconds a launch waits before the timeline says what holds it
 STALE_CURRENT_S = 2.0     # mission s after a start before MISSION_CURRENT counts as progress
 BANK_LIMIT_DEG = 35.0     # planning assumption for the turn radius outside zones
 
@@ -103,6 +104,9 @@ class MissionController:
         self._started = False
         self._initialised = False   # every aircraft was sent to its standby point (step 2)
         self._departing: set[str] = set()   # aircraft whose launch is under way
+        # where a departing aircraft was still to fly when it died (a lost
+        # link: it may fly on unseen, its mission's way to its standby point)
+        self._departure_at_death: dict[str, tuple[Airspace, ...]] = {}
         self._t_end = math.inf             # mission time the run gives up at (set by run)
         self._replan_needed = False
         self._death_pending: list[str] = []
@@ -237,23 +241,26 @@ class MissionController:
         launch_interval in launch order (launch_order). Launches overlap: a multirotor's
         climb is flight time, not a reason to keep the rest of the fleet on
         the ground. An aircraft whose departure is not clear yet (see
-        _first_clear) lets the next one whose departure is clear go
-        first; after DEPARTURE_WAIT s without a launch, the first waiting
-        one goes anyway."""
+        _first_clear) lets the next one whose departure is clear of it go
+        first. None goes "anyway": a departure that would cross another is
+        the loss of separation TCAS could not prevent (the soak, seed
+        100168); after DEPARTURE_WAIT s the timeline says what holds it."""
         pending = self.launch_order()
         launches: list[asyncio.Task] = []
         last = self.now()
+        told = False
         while pending:
             ac = self._first_clear(pending)
-            if ac is None and self.now() - last >= DEPARTURE_WAIT:
-                ac = pending[0]
             if ac is None:
+                if not told and self.now() - last >= DEPARTURE_WAIT:
+                    told = True
+                    self._say_held(pending[0], pending[:0])
                 await self.clock.sleep(0.5)
                 continue
             pending.remove(ac)
             self._departing.add(ac.name)
             launches.append(self._spawn(self._launch_then_leave(ac)))
-            last = self.now()
+            last, told = self.now(), False
             if pending:
                 await self.clock.sleep(self.mission.launch_interval)
         await asyncio.gather(*launches)
@@ -265,27 +272,103 @@ class MissionController:
         finally:
             self._departing.discard(ac.name)
 
-    async def _departure_clear(self, ac: Aircraft, limit: float = DEPARTURE_WAIT) -> None:
-        """Hold a relaunch while the air over where it stands is not clear
-        (see _first_clear), at most `limit` mission seconds."""
-        end = self.now() + limit
-        while self.now() < end and self._first_clear([ac]) is None:
+    async def _departure_clear(self, ac: Aircraft) -> None:
+        """Hold a relaunch until its departure is clear (see _first_clear);
+        after DEPARTURE_WAIT s the timeline says what holds it."""
+        start = self.now()
+        told = False
+        while self._first_clear([ac]) is None:
+            if not told and self.now() - start >= DEPARTURE_WAIT:
+                told = True
+                self._say_held(ac, [])
             await self.clock.sleep(0.5)
 
+    def _say_held(self, ac: Aircraft, ahead: list[Aircraft]) -> None:
+        names = ", ".join(self._blocking(ac, ahead)) or "nobody now"
+        self.timeline.add(self.now(), "departure", ac.name,
+                          f"held {DEPARTURE_WAIT:.0f} s: its way to {ac.spec.standby} is not clear of {names}")
+
     def _first_clear(self, pending: list[Aircraft]) -> Aircraft | None:
-        """The first of `pending` that may take off now: none would take off
-        under (within 3 x DMOD of) an aircraft launching or in the air (a
-        multirotor climbing over the field): a conflict that a vertical
-        manoeuvre cannot solve while both hover."""
-        radius = 3 * self.mission.tcas.dmod
-        above = [(self.vehicle(b).x, self.vehicle(b).y) for b in self.state.aircraft.values()
-                 if b.name in self._departing or (b.launched and self.vehicle(b).airborne)]
-        for ac in pending:
-            v = self.vehicle(ac)
-            if v.airborne or not v.has_position or not any(
-                    math.hypot(x - v.x, y - v.y) < radius for x, y in above):
+        """The first of `pending` (in launch order) whose departure may
+        start now (planner.departures): its way to its standby point keeps
+        3 x DMOD from every departure still to be flown (those under way,
+        those of lost-link aircraft that may fly on unseen, and those of
+        the aircraft before it in `pending`, which it must not hold up),
+        unless ALIM apart in altitude, and its takeoff climb, which cannot
+        follow an advisory, keeps that from every other aircraft in the air."""
+        for i, ac in enumerate(pending):
+            if not self._blocking(ac, pending[:i]):
                 return ac
         return None
+
+    def _blocking(self, ac: Aircraft, ahead: list[Aircraft]) -> list[str]:
+        """The aircraft whose airspace `ac`'s departure would come too close to."""
+        if not self.vehicle(ac).has_position:
+            return []
+        t = self.mission.tcas
+        return conflicts(self._departure(ac), self._traffic(ac, ahead), 3 * t.dmod, t.alim)
+
+    def _departing_now(self, b: Aircraft) -> bool:
+        """On its way to its standby point: from the moment its launch is
+        decided until it is seen circling there (or dies, or is relaunched
+        after a revival and circles again)."""
+        if b.name in self._departing:
+            return True
+        if b.status is AircraftStatus.DEAD:
+            return b.standby_pending
+        return b.launched and b.status is AircraftStatus.UNSTARTED
+
+    def _departure(self, b: Aircraft) -> tuple[Airspace, ...]:
+        """What is left of `b`'s departure, from its telemetry: its takeoff
+        climb while on the ground or in MAV_LANDED_STATE_TAKEOFF (or, from
+        an autopilot that does not say, below the takeoff altitude), then
+        its leg to its standby point and, for a plane, its circle there."""
+        v = self.vehicle(b)
+        sb = self.mission.waypoint(b.spec.standby)
+        alt = v.alt if v.airborne and math.isfinite(v.alt) else 0.0
+        climbing = not v.airborne or v.landed_state == MAV.MAV_LANDED_STATE_TAKEOFF or (
+            v.landed_state == MAV.MAV_LANDED_STATE_UNDEFINED and alt < TAKEOFF_ALTITUDE - 1.0)
+        climb_out = turn = circle = 0.0
+        course = None
+        if b.spec.type is AircraftType.FIXED_WING:
+            if climbing:
+                climb_out = climb_out_length(TAKEOFF_ALTITUDE - alt, b.spec.cruise_speed,
+                                             ADVISORY_RATES[AircraftType.FIXED_WING][0], not v.airborne)
+            if v.airborne and math.hypot(v.vx, v.vy) > 3.0:
+                course = math.degrees(math.atan2(v.vx, v.vy))
+            elif math.isfinite(v.heading):
+                course = v.heading
+            turn = turn_radius(b.spec.cruise_speed, BANK_LIMIT_DEG)
+            circle = self.mission.loiter_radius
+        return departure((v.x, v.y), alt, sb.xy, self._standby_altitude(b),
+                         climb_to=TAKEOFF_ALTITUDE if climbing else None, climb_out=climb_out,
+                         course=course, turn=turn, circle=circle)
+
+    def _traffic(self, ac: Aircraft, ahead: list[Aircraft]) -> list[Traffic]:
+        """Everyone's airspace as `ac`'s departure must keep clear of it."""
+        now = self.now()
+        first = {a.name for a in ahead}
+        out = []
+        for b in self.state.aircraft.values():
+            if b is ac:
+                continue
+            v = self.vehicle(b)
+            if self._lost_in_flight(now, b):
+                assert b.death is not None
+                reach = b.spec.cruise_speed * self.mission.heartbeat_timeout + self.mission.tcas.dmod
+                last = Airspace((b.death[:2],), b.death[2], b.death[2], reach)
+                out.append(Traffic(b.name, (last, *self._departure_at_death.get(b.name, ())), True))
+            elif not v.has_position:
+                continue
+            elif b.name in first or self._departing_now(b):
+                out.append(Traffic(b.name, self._departure(b), True))
+            elif v.airborne:
+                pieces = [Airspace(((v.x, v.y),), v.alt, v.alt)]
+                if b.idle and b.spec.type is AircraftType.FIXED_WING:   # circling its standby point
+                    sb = self.mission.waypoint(b.spec.standby)
+                    pieces.append(Airspace((sb.xy,), v.alt, v.alt, self.mission.loiter_radius))
+                out.append(Traffic(b.name, tuple(pieces), False))
+        return out
 
     async def _launch_with_retries(self, ac: Aircraft) -> None:
         """A bad link can defeat one launch (its upload or a command fails
@@ -552,12 +635,14 @@ class MissionController:
         try:
             # on the ground where it died, maybe under the one that took its task over
             await self._departure_clear(ac)
+            self._departing.add(ac.name)
             if await self._launch(ac):
                 ac.revive_requested = False
                 ac.standby_pending = True
                 ac.landing = False       # its standby mission replaced the landing
                 self.tower.forget(ac)
         finally:
+            self._departing.discard(ac.name)   # standby_pending keeps it departing until it circles
             ac.reviving = False
 
     def _watch_endurance(self, now: float) -> None:
@@ -590,6 +675,10 @@ class MissionController:
 
     def _declare_dead(self, now: float, ac: Aircraft, reason: str, landing: bool = False) -> None:
         v = self.vehicle(ac)
+        if self._departing_now(ac) and v.has_position:
+            self._departure_at_death[ac.name] = self._departure(ac)
+        else:
+            self._departure_at_death.pop(ac.name, None)
         ac.death = (v.x, v.y, v.alt)
         ac.death_reason = reason
         ac.landing = landing
