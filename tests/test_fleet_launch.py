@@ -12,16 +12,20 @@ from .support import free_udp_port, run_planner, start_fleet
 SPEEDUP = 2
 N = 12
 WINDOW = 60.0     # mission s: --max-duration
+SPACING = 100     # m between parked aircraft, east
 
 
 def _fleet_xml(n: int) -> str:
     """n aircraft (fixed wings and multirotors in turn) with standby points
-    on a grid north of the field, and one long hover that outlasts the run."""
+    600 m straight ahead (north) of where they are parked 100 m apart, and
+    one long hover that outlasts the run: no departure crosses another's
+    (3 x DMOD beyond a plane's turn after its climb-out and its standby
+    circle; planner.departures), so none waits on a neighbour."""
     wps = ['<waypoint name="HOME" x="0" y="0" alt="0"/>', '<waypoint name="P" x="0" y="-900" alt="30"/>']
     fleet = []
     for i in range(n):
         kind = "fixedwing" if i % 2 == 0 else "multirotor"
-        wps.append(f'<waypoint name="SB{i}" x="{-750 + 250 * (i % 6)}" y="{300 + 250 * (i // 6)}" '
+        wps.append(f'<waypoint name="SB{i}" x="{SPACING * i}" y="600" '
                    f'alt="{(60 if kind == "fixedwing" else 30) + 10 * (i % 4)}"/>')
         fleet.append(f'<aircraft name="a{i}" sysid="{i + 1}" type="{kind}" standby="SB{i}" '
                      f'cruise_speed="{15 if kind == "fixedwing" else 8}"/>')
@@ -48,8 +52,7 @@ def test_a_fleet_launches_in_parallel_and_the_run_stops_at_max_duration(processe
     path = tmp_path / f"launch{N}.xml"
     path.write_text(_fleet_xml(N))
     port = free_udp_port()
-    # parked 40 m apart (beyond 3 x DMOD): no departure waits on a neighbour
-    start_fleet(processes, load_mission(path), port, SPEEDUP, "--spacing", "40")
+    start_fleet(processes, load_mission(path), port, SPEEDUP, "--spacing", str(SPACING))
     # --no-tcas: launching is the subject; the ADSB relay would only load
     # the machine for the tests running beside this one
     rc, out, summary = run_planner(processes, str(path), port, SPEEDUP, tmp_path / "out",
