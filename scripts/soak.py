@@ -641,7 +641,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="scenarios run at once (distinct ports)")
     ap.add_argument("--speedup", type=float, default=15.0,
                     help="as high as the machine holds: runs whose SITL fell below "
-                         f"{OVERLOADED:.0%} of it are reported as overloaded")
+                         f"{OVERLOADED:.0%}% of it are reported as overloaded")
     ap.add_argument("--quick", action="store_true", help="short scenarios (the test suite's)")
     ap.add_argument("--keep", type=Path, default=None, help="keep every scenario's files here")
     ap.add_argument("--json", type=Path, default=ROOT / "out" / "soak.json")
