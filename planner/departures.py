@@ -13,11 +13,12 @@ crossing the other's, 8.7 m and 2.2 m).
 
 So a departure may start only when it keeps `radius` (3 x DMOD, a distance
 of exactly `radius` is clear) horizontally from every other departure still
-to be flown, all of it, unless their altitude bands are `alim` or more
-apart; and when its climb keeps that distance from the other aircraft in the
-air (where they are now), which TCAS can steer. Where a departure crosses
-ordinary traffic after its climb, the encounter is an en-route one, TCAS's
-(the paper's Figure 5: yellow's climb-out crosses red's standby circle).
+to be flown (their standby circles excepted), unless their altitude bands
+are `alim` or more apart; and when its climb keeps that distance from the
+other aircraft in the air (where they are now) and from the standby circles
+of those on their way, which TCAS can steer. Where a departure crosses such
+traffic after its climb, the encounter is an en-route one, TCAS's (the
+paper's Figure 5: yellow's climb-out crosses red's standby circle).
 
 No clock, no I/O: the controller describes each aircraft's departure from
 its telemetry and carries out the answer."""
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 Point = tuple[float, float]
 
@@ -36,12 +37,23 @@ GROUND_ROLL = 50.0   # m a plane may roll before it lifts off (ArduPlane's TKOFF
 class Airspace:
     """Part of a flight: within `margin` of the polyline `path` (one point:
     a column or a circle about it) horizontally, between `lo` and `hi` m.
-    `deaf`: a takeoff climb, which does not follow TCAS's advisories."""
+    `deaf`: a takeoff climb, which does not follow TCAS's advisories.
+    `settled`: circling its standby point, as it will once there: traffic
+    for TCAS, kept clear of others' climbs only."""
     path: tuple[Point, ...]
     lo: float
     hi: float
     margin: float = 0.0
     deaf: bool = False
+    settled: bool = False
+    # (min x, min y, max x, max y) widened by the margin: most pairs of a
+    # large fleet are told apart by their boxes alone
+    box: tuple[float, float, float, float] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        xs, ys = [p[0] for p in self.path], [p[1] for p in self.path]
+        m = self.margin
+        object.__setattr__(self, "box", (min(xs) - m, min(ys) - m, max(xs) + m, max(ys) + m))
 
 
 @dataclass(frozen=True)
@@ -71,7 +83,7 @@ def departure(where: Point, alt: float, standby: Point, standby_alt: float, *,
     (0 for a multirotor), along `course` (degrees from north, clockwise;
     None when unknown: anywhere within that distance). `turn`: the plane's
     turn radius (its turn towards the standby point after the climb-out can
-    take it up to twice that aside). `circle`: its loiter radius about the
+    take it up to twice that aside, on the standby point's side). `circle`: its loiter radius about the
     standby point (0 for a multirotor, which hovers there)."""
     pieces: list[Airspace] = []
     start, start_alt, leg_margin = where, alt, 0.0
@@ -85,24 +97,50 @@ def departure(where: Point, alt: float, standby: Point, standby_alt: float, *,
         pieces.append(Airspace((where, end) if end != where else (where,), min(alt, climb_to), climb_to,
                                margin, deaf=True))
         if turn > 0:
-            pieces.append(Airspace((end,), min(climb_to, standby_alt), max(climb_to, standby_alt),
-                                   2 * turn + margin))
+            piece = _turn(end, course, standby, turn, margin, min(climb_to, standby_alt),
+                          max(climb_to, standby_alt))
+            if piece is not None:
+                pieces.append(piece)
         start, start_alt = end, max(alt, climb_to)
     pieces.append(Airspace((start, standby) if start != standby else (standby,),
                            min(start_alt, standby_alt), max(start_alt, standby_alt), leg_margin))
     if circle > 0:
-        pieces.append(Airspace((standby,), standby_alt, standby_alt, circle))
+        pieces.append(Airspace((standby,), standby_alt, standby_alt, circle, settled=True))
     return tuple(pieces)
+
+
+def _turn(end: Point, course: float | None, standby: Point, radius: float, blur: float,
+          lo: float, hi: float) -> Airspace | None:
+    """Where a plane turns from its climb-out `course` towards `standby`:
+    within `radius` of the centre of a turn to the standby point's side;
+    within two radii of `end` when the point is straight behind (either
+    side) or the course unknown (`blur`: how far `end` may be off); None
+    when the point is straight ahead (no turn)."""
+    if course is None:
+        return Airspace((end,), lo, hi, 2 * radius + blur)
+    c = math.radians(course)
+    ux, uy = math.sin(c), math.cos(c)
+    dx, dy = standby[0] - end[0], standby[1] - end[1]
+    side = ux * dy - uy * dx          # > 0: the standby point is to the left
+    if abs(side) < radius:
+        if ux * dx + uy * dy >= 0:
+            return None
+        return Airspace((end,), lo, hi, 2 * radius + blur)
+    px, py = (-uy, ux) if side > 0 else (uy, -ux)
+    return Airspace(((end[0] + radius * px, end[1] + radius * py),), lo, hi, radius + blur)
 
 
 def conflicts(mine: Sequence[Airspace], traffic: Sequence[Traffic], radius: float,
               alim: float) -> list[str]:
     """The names of the traffic a departure `mine` would come within
     `radius` (plus both margins) of horizontally while their altitude
-    bands are less than `alim` apart: [] when it may go."""
+    bands are less than `alim` apart: [] when it may go. A climb (deaf)
+    counts against everything; the rest of a departure against the rest of
+    a reserved one, standby circles (settled) excepted."""
     names = []
     for t in traffic:
-        if any(_close(a, b, radius, alim) for a in mine if a.deaf or t.reserved for b in t.airspace):
+        if any(_close(a, b, radius, alim) for a in mine for b in t.airspace
+               if a.deaf or b.deaf or (t.reserved and not (a.settled or b.settled))):
             names.append(t.name)
     return names
 
@@ -110,6 +148,9 @@ def conflicts(mine: Sequence[Airspace], traffic: Sequence[Traffic], radius: floa
 def _close(a: Airspace, b: Airspace, radius: float, alim: float) -> bool:
     gap = max(b.lo - a.hi, a.lo - b.hi)
     if gap >= alim:
+        return False
+    (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = a.box, b.box
+    if max(bx0 - ax1, ax0 - bx1) >= radius or max(by0 - ay1, ay0 - by1) >= radius:
         return False
     return path_distance(a.path, b.path) < radius + a.margin + b.margin
 

@@ -78,6 +78,17 @@ def test_a_planes_climb_out_runs_straight_ahead_then_turns():
     # a copter parked 60 m east of the climb-out's end: clear of the line, not of the turn
     beside_end = copter((60.0, 170.0), (60.0, 170.0), 30.0)
     assert conflicts(beside_end, [Traffic("p", plane, reserved=True)], RADIUS, ALIM) == ["p"]
+    # a standby point to the east: the turn is to the right, a turn radius aside
+    east = departure((0.0, 0.0), 0.0, (300.0, 0.0), 80.0, climb_to=40.0, climb_out=length,
+                     course=0.0, turn=33.0, circle=60.0)
+    assert conflicts(beside_end, [Traffic("p", east, reserved=True)], RADIUS, ALIM) == ["p"]
+    west_of_end = copter((-60.0, 170.0), (-60.0, 170.0), 30.0)
+    assert conflicts(west_of_end, [Traffic("p", east, reserved=True)], RADIUS, ALIM) == []
+    assert conflicts(west_of_end, [Traffic("p", plane, reserved=True)], RADIUS, ALIM) == ["p"]
+    # straight ahead: no turn at all
+    ahead = departure((0.0, 0.0), 0.0, (0.0, 600.0), 80.0, climb_to=40.0, climb_out=length,
+                      course=0.0, turn=33.0)
+    assert len(ahead) == 2
     far = copter((200.0, 100.0), (250.0, 100.0), 30.0)
     assert conflicts(far, [Traffic("p", plane, reserved=True)], RADIUS, ALIM) == []
     # heading unknown: anywhere within the climb-out's length
@@ -98,11 +109,15 @@ def test_two_planes_side_by_side_do_not_climb_out_together():
     assert conflicts(second, [Traffic("first", first, reserved=True)], RADIUS, ALIM) == ["first"]
 
 
-def test_a_standby_circle_is_kept_clear_of_others_legs():
+def test_a_standby_circle_on_the_way_is_kept_clear_of_climbs_only():
+    """Once there, a plane circling is traffic for TCAS: another's leg may
+    cross its circle (an en-route encounter), another's climb may not."""
     plane = departure((0.0, 0.0), 70.0, (250.0, 0.0), 80.0, climb_to=None, circle=60.0)
     passing = departure((0.0, 80.0), 70.0, (400.0, 80.0), 75.0, climb_to=None)
     assert path_distance(plane[0].path, passing[0].path) == pytest.approx(80.0)
-    assert conflicts(passing, [Traffic("p", plane, reserved=True)], RADIUS, ALIM) == ["p"]
+    assert conflicts(passing, [Traffic("p", plane, reserved=True)], RADIUS, ALIM) == []
+    climbing = departure((250.0, 80.0), 0.0, (250.0, 80.0), 75.0, climb_to=70.0)
+    assert conflicts(climbing, [Traffic("p", plane, reserved=True)], RADIUS, ALIM) == ["p"]
 
 
 @pytest.mark.parametrize("p, q, d", [

@@ -296,17 +296,26 @@ class MissionController:
         the aircraft before it in `pending`, which it must not hold up),
         unless ALIM apart in altitude, and its takeoff climb, which cannot
         follow an advisory, keeps that from every other aircraft in the air."""
+        traffic = self._traffic()
         for i, ac in enumerate(pending):
-            if not self._blocking(ac, pending[:i]):
+            if not self._blocking(ac, pending[:i], traffic):
                 return ac
         return None
 
-    def _blocking(self, ac: Aircraft, ahead: list[Aircraft]) -> list[str]:
-        """The aircraft whose airspace `ac`'s departure would come too close to."""
+    def _blocking(self, ac: Aircraft, ahead: list[Aircraft],
+                  traffic: dict[str, Traffic] | None = None) -> list[str]:
+        """The aircraft whose airspace `ac`'s departure would come too close
+        to (`traffic`: _traffic(), built once for several candidates)."""
         if not self.vehicle(ac).has_position:
             return []
+        traffic = self._traffic() if traffic is None else traffic
+        first = {a.name for a in ahead}
+        others = [Traffic(n, self._departure(self.state.aircraft[n]), True) if n in first and not t.reserved
+                  else t for n, t in traffic.items() if n != ac.name]
+        others += [Traffic(a.name, self._departure(a), True) for a in ahead
+                   if a.name not in traffic and self.vehicle(a).has_position]
         t = self.mission.tcas
-        return conflicts(self._departure(ac), self._traffic(ac, ahead), 3 * t.dmod, t.alim)
+        return conflicts(self._departure(ac), others, 3 * t.dmod, t.alim)
 
     def _departing_now(self, b: Aircraft) -> bool:
         """On its way to its standby point: from the moment its launch is
@@ -344,30 +353,29 @@ class MissionController:
                          climb_to=TAKEOFF_ALTITUDE if climbing else None, climb_out=climb_out,
                          course=course, turn=turn, circle=circle)
 
-    def _traffic(self, ac: Aircraft, ahead: list[Aircraft]) -> list[Traffic]:
-        """Everyone's airspace as `ac`'s departure must keep clear of it."""
+    def _traffic(self) -> dict[str, Traffic]:
+        """Everyone's airspace as a departure must keep clear of it: the
+        departures under way and lost-link aircraft's (reserved), the others
+        in the air where they are."""
         now = self.now()
-        first = {a.name for a in ahead}
-        out = []
+        out: dict[str, Traffic] = {}
         for b in self.state.aircraft.values():
-            if b is ac:
-                continue
             v = self.vehicle(b)
             if self._lost_in_flight(now, b):
                 assert b.death is not None
                 reach = b.spec.cruise_speed * self.mission.heartbeat_timeout + self.mission.tcas.dmod
                 last = Airspace((b.death[:2],), b.death[2], b.death[2], reach)
-                out.append(Traffic(b.name, (last, *self._departure_at_death.get(b.name, ())), True))
+                out[b.name] = Traffic(b.name, (last, *self._departure_at_death.get(b.name, ())), True)
             elif not v.has_position:
                 continue
-            elif b.name in first or self._departing_now(b):
-                out.append(Traffic(b.name, self._departure(b), True))
+            elif self._departing_now(b):
+                out[b.name] = Traffic(b.name, self._departure(b), True)
             elif v.airborne:
                 pieces = [Airspace(((v.x, v.y),), v.alt, v.alt)]
                 if b.idle and b.spec.type is AircraftType.FIXED_WING:   # circling its standby point
                     sb = self.mission.waypoint(b.spec.standby)
                     pieces.append(Airspace((sb.xy,), v.alt, v.alt, self.mission.loiter_radius))
-                out.append(Traffic(b.name, tuple(pieces), False))
+                out[b.name] = Traffic(b.name, tuple(pieces), False)
         return out
 
     async def _launch_with_retries(self, ac: Aircraft) -> None:
