@@ -64,6 +64,19 @@ def test_a_departure_crossing_one_under_way_waits_until_it_circles():
     assert c._first_clear([c2]) is c2
 
 
+def test_alive_is_not_there_yet():
+    """Seed 300027: ALIVE ("circling SB1") as soon as its mission reaches the
+    loiter item, within 2.5 loiter radii, while still flying there from its
+    spot: departing until it is at its standby point."""
+    c, c1, c2 = _field()
+    c1.status = AircraftStatus.ALIVE
+    v1 = c.vehicle(c1)
+    v1.x, v1.y, v1.alt, v1.landed_state = -5.0, 0.0, 38.0, MAV.MAV_LANDED_STATE_IN_AIR
+    assert c._first_clear([c2]) is None          # 35 m from c2's spot, its way over it
+    v1.x, v1.y, v1.alt = 110.0, 33.0, 30.0      # 16 m from SB1
+    assert c._first_clear([c2]) is c2
+
+
 def test_a_later_aircraft_does_not_go_ahead_of_one_whose_way_it_would_cross():
     """Launch order c1, c2, both on the ground: c2 may not go first while
     c1 waits, or c1 would then wait for c2."""

@@ -254,7 +254,7 @@ class MissionController:
             if ac is None:
                 if not told and self.now() - last >= DEPARTURE_WAIT:
                     told = True
-                    self._say_held(pending[0], pending[:0])
+                    self._say_held(pending[0], [])
                 await self.clock.sleep(0.5)
                 continue
             pending.remove(ac)
@@ -319,13 +319,29 @@ class MissionController:
 
     def _departing_now(self, b: Aircraft) -> bool:
         """On its way to its standby point: from the moment its launch is
-        decided until it is seen circling there (or dies, or is relaunched
-        after a revival and circles again)."""
+        decided until it is there (or dies, or is given a task); a revived
+        one again once relaunched. "There" is nearer than _watch_standby's
+        2.5 loiter radii, which call it ALIVE as soon as its mission reaches
+        the loiter item: a copter parked 130 m from its standby point is
+        ALIVE as it leaves its takeoff column (the soak, seed 300027: one
+        then flew over the spot of another, cleared to climb beneath it)."""
         if b.name in self._departing:
             return True
         if b.status is AircraftStatus.DEAD:
             return b.standby_pending
-        return b.launched and b.status is AircraftStatus.UNSTARTED
+        if b.status is AircraftStatus.UNSTARTED:
+            return b.launched
+        return b.status is AircraftStatus.ALIVE and b.task is None and not self._at_standby(b)
+
+    def _at_standby(self, b: Aircraft) -> bool:
+        """At its standby point: a plane on (or about) its circle, a
+        multirotor within 3 x DMOD of the point, the rest of its way there
+        too short to matter."""
+        v = self.vehicle(b)
+        sb = self.mission.waypoint(b.spec.standby)
+        near = 3 * self.mission.tcas.dmod + (
+            1.5 * self.mission.loiter_radius if b.spec.type is AircraftType.FIXED_WING else 0.0)
+        return v.has_position and math.hypot(v.x - sb.x, v.y - sb.y) <= near
 
     def _departure(self, b: Aircraft) -> tuple[Airspace, ...]:
         """What is left of `b`'s departure, from its telemetry: its takeoff
