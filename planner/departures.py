@@ -82,9 +82,9 @@ def departure(where: Point, alt: float, standby: Point, standby_alt: float, *,
     the takeoff is over). `climb_out`: the horizontal length of that climb
     (0 for a multirotor), along `course` (degrees from north, clockwise;
     None when unknown: anywhere within that distance). `turn`: the plane's
-    turn radius (its turn towards the standby point after the climb-out can
-    take it up to twice that aside, on the standby point's side). `circle`: its loiter radius about the
-    standby point (0 for a multirotor, which hovers there)."""
+    turn radius (its turn towards the standby point after the climb-out,
+    see _turn). `circle`: its loiter radius about the standby point (0 for
+    a multirotor, which hovers there)."""
     pieces: list[Airspace] = []
     start, start_alt, leg_margin = where, alt, 0.0
     if climb_to is not None:
