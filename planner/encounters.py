@@ -209,7 +209,8 @@ def mission_xml(name: str, encounters: list[Encounter], home: tuple[float, float
         f'<mission name="{name}">',
         f'  <home lat="{home[0]}" lon="{home[1]}" alt="{home[2]}"/>',
         f'  <settings cruise_altitude="60" loiter_radius="60" launch_interval="{launch_interval:g}" '
-        'heartbeat_timeout="5"/>',
+        # the encounters are departures that meet: not held apart (planner.departures)
+        'heartbeat_timeout="5" departures="free"/>',
         f"  <tcas {tcas_attributes}/>",
         "  <waypoints>", *wps, "  </waypoints>",
         "  <fleet>", *fleet, "  </fleet>",

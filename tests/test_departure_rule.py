@@ -3,7 +3,10 @@
 geometry is the soak's seed 100168 (tests/test_departure_e2e.py flies it)."""
 from __future__ import annotations
 
+import pytest
+
 from planner.clock import MissionClock
+from planner.errors import MissionFileError
 from planner.link.wire import MAV
 from planner.mission.model import AircraftStatus
 from planner.mission.xmlio import parse_mission
@@ -100,3 +103,20 @@ def test_a_departing_aircraft_lost_in_flight_keeps_its_airspace_until_heard():
     v1.seen = 19.0                               # heard again, DEAD, in the air: traffic TCAS sees
     v1.x, v1.y = 125.0, 37.0
     assert c._first_clear([c2]) is c2
+
+
+def test_free_departures_are_not_held_and_a_bad_value_is_refused_with_its_line():
+    """settings departures="free" (the TCAS encounter runs: their departures
+    meet by design) launches in order whatever the ways; any other word
+    than separated/free is the file's error, at its line."""
+    c, c1, c2 = _field()
+    assert c._first_clear([c2]) is None
+    free = MISSION.replace(b'heartbeat_timeout="5"/>', b'heartbeat_timeout="5" departures="free"/>')
+    assert parse_mission(free).separated_departures is False
+    assert parse_mission(MISSION).separated_departures is True
+    c.mission = parse_mission(free)
+    assert c._first_clear([c2]) is c2
+    with pytest.raises(MissionFileError) as err:
+        parse_mission(MISSION.replace(b'heartbeat_timeout="5"/>', b'heartbeat_timeout="5" departures="any"/>'),
+                      "crossing.xml")
+    assert "crossing.xml:4:" in str(err.value) and "departures" in str(err.value)

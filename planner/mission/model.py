@@ -317,6 +317,9 @@ class Mission:
     objective: Objective = Objective.MINISUM
     geofence: tuple["FenceZone", ...] = ()
     rally: tuple[str, ...] = ()     # rally point waypoint names
+    # False (settings departures="free"): launches are not held for their ways to
+    # cross (planner.departures); for TCAS encounter runs, whose departures meet by design
+    separated_departures: bool = True
 
     @property
     def surveys(self) -> tuple[SurveyTask, ...]:

@@ -321,6 +321,7 @@ class _Builder:
             objective=objective,
             geofence=geofence,
             rally=rally,
+            separated_departures=self._departures(root.find("settings")),
         )
 
     def _home(self, el: etree._Element | None) -> Home | None:
@@ -354,6 +355,12 @@ class _Builder:
         if any(v is None for v in values.values()):
             return None
         return values  # type: ignore[return-value]
+
+    @staticmethod
+    def _departures(el: etree._Element | None) -> bool:
+        """settings departures: "separated" (the default) or "free" (the
+        schema's enumeration reports anything else)."""
+        return el is None or el.get("departures", "separated") != "free"
 
     def _objective(self, el: etree._Element | None) -> Objective | None:
         raw = el.get("objective") if el is not None else None

@@ -311,6 +311,8 @@ class MissionController:
         the aircraft before it in `pending`, which it must not hold up),
         unless ALIM apart in altitude, and its takeoff climb, which cannot
         follow an advisory, keeps that from every other aircraft in the air."""
+        if not self.mission.separated_departures:
+            return pending[0]
         traffic = self._traffic()
         for i, ac in enumerate(pending):
             if not self._blocking(ac, pending[:i], traffic):
