@@ -114,19 +114,21 @@ def test_dead_aircraft_still_in_the_air_are_steered_apart_unless_out_of_reach():
     """The soak once counted two DEAD aircraft 9 m apart at the same height,
     both airborne: a battery-killed plane on its forced landing and a copter
     the operator had landed. DEAD means out of the task allocation, not out of
-    the sky: a landing aircraft (and a revived one flying back to standby) is
-    still told to climb or descend, and once clear the landing is ordered
-    again; one whose link is lost gets nothing."""
+    the sky: a landing aircraft the planner ordered down (and a revived one
+    flying back to standby) is still told to climb or descend, and once
+    clear the landing is ordered again; one whose link is lost gets nothing,
+    nor does one on its battery failsafe's landing (below)."""
     copter = _aircraft(1, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, landing=True)
     plane = _aircraft(2, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.DEAD, landing=True)
     lost = _aircraft(3, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.DEAD)   # link lost, RTL
     back = _aircraft(4, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, standby_pending=True)
     fleet = [copter, plane, lost, back]
-    assert [Avoidance.steerable(a) for a in fleet] == [True, True, False, True]
-    relaunching = _aircraft(5, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, reviving=True)
-    assert Avoidance.steerable(relaunching)       # taking off again, from where it came down
     hub = _AcceptingHub()
     rig = _Rig(fleet, hub)
+    healthy = rig.telemetry.get(9)
+    assert [Avoidance.steerable(a, healthy) for a in fleet] == [True, True, False, True]
+    relaunching = _aircraft(5, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, reviving=True)
+    assert Avoidance.steerable(relaunching, healthy)       # taking off again, from where it came down
 
     async def scenario():
         # copter and plane converge head-on at 40 m, as in the soak; so do the
@@ -152,6 +154,47 @@ def test_dead_aircraft_still_in_the_air_are_steered_apart_unless_out_of_reach():
     assert any(s == 1 and c == mav.MAV_CMD_DO_SET_MODE and p[1] == 9 for s, c, p in hub.commands)
     assert (2, mav.MAV_CMD_DO_LAND_START) in {(s, c) for s, c, _ in hub.commands}
     assert all(s != 3 for s, _, _ in hub.commands)
+
+
+def test_a_battery_failsafe_landing_is_not_stopped_and_the_live_one_takes_the_whole_manoeuvre():
+    """The soak, seed 300021: a PX4 copter killed (battery FAILED) came down
+    on its failsafe's landing under the copter that had taken its inspection
+    over. TCAS told it HOLD at its 20 m floor (it climbed back from 2 m) and
+    the other CLIMB, again and again. A dying aircraft must come down: it is
+    never commanded, its own descent is taken as fixed, and the live one
+    alone makes the separation."""
+    live = _aircraft(1, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.WORKING)
+    dying = _aircraft(2, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.DEAD, landing=True)
+    live.planned_altitude = dying.planned_altitude = 25.0
+    hub = _AcceptingHub()
+    rig = _Rig([live, dying], hub)
+    rig.telemetry.get(2).charge_state = mav.MAV_BATTERY_CHARGE_STATE_FAILED
+    land = 9   # ArduCopter LAND
+    assert not Avoidance.steerable(dying, rig.telemetry.get(2))
+
+    async def scenario():
+        # the live one comes in at 25 m over the dying one, which sinks from 20 m at 1.5 m/s
+        def closing(k):
+            return [(1, -40.0 + 8.0 * k, 25.0, 8.0), (2, 0.0, max(20.0 - 0.75 * k, 0.5), 0.0, land)]
+        def v(k):
+            rig.telemetry.get(2).vz = -1.5 if k < 26 else 0.0
+        now = 0.0
+        for k in range(30):
+            for p in closing(k):
+                rig.place(now, *p)
+            v(k)
+            rig.avoid.cycle(now)
+            for _ in range(5):
+                await asyncio.sleep(0)
+            now += 0.5
+
+    asyncio.run(scenario())
+    assert rig.avoid.tcas.pairs or rig.avoid.advisories, "no conflict: the test proves nothing"
+    assert all(s != 2 for s, _, _ in hub.commands), hub.commands       # never told anything
+    told = [a for a in rig.avoid.advisories if a.name == "ac1"]
+    assert told and all(a.sense > 0 for a in told), told                 # the live one climbs
+    assert not [e for e in rig.timeline.events if e.subject == "ac2" and e.kind == "tcas"
+                and ("HOLD" in e.text or "landing again" in e.text)]
 
 
 def test_an_ended_advisory_stops_its_resends_and_its_aircraft_is_seen_back_in_auto():

@@ -167,9 +167,15 @@ class Avoidance:
             climb, sink = ADVISORY_RATES.get(ac.spec.type, (5.0, 5.0))
             # in its takeoff climb it climbs to the planner's NAV_TAKEOFF altitude, whatever it is told
             takeoff = v.landed_state == MAV.MAV_LANDED_STATE_TAKEOFF
+            # One TCAS does not command (its own failsafe's, a pilot's) flies
+            # its own path, from where it is at its own vertical speed: the
+            # other takes the whole manoeuvre, as against an intruder without
+            # TCAS.
+            commanded = self.steerable(ac, v)
             tracks[ac.spec.sysid] = Track(ac.spec.sysid, (v.x, v.y, v.alt), (v.vx, v.vy, v.vz),
-                                          now - v.position_time, ac.planned_altitude, climb, sink,
-                                          follows=not takeoff,
+                                          now - v.position_time,
+                                          ac.planned_altitude if commanded else v.alt, climb, sink,
+                                          follows=commanded and not takeoff,
                                           takeoff_altitude=TAKEOFF_ALTITUDE if takeoff else None)
         decision = self.tcas.step(now, list(tracks.values()))
         self._log(now, decision, fleet)
@@ -203,9 +209,9 @@ class Avoidance:
     def _command(self, now: float, d: TcasDecision, fleet: dict[int, Aircraft]) -> None:
         for sysid, ra in d.advisories.items():
             ac = fleet[sysid]
-            if not self.steerable(ac):
-                continue
             v = self.telemetry.get(sysid)
+            if not self.steerable(ac, v):
+                continue
             order = self._orders.get(sysid)
             changed = order is None or abs(order.target - ra.target_altitude) > 0.5
             if changed:
@@ -225,7 +231,7 @@ class Avoidance:
         for sysid in d.returning:
             ac = fleet[sysid]
             self._supersede(self._orders.pop(sysid, None))
-            if not self.steerable(ac):
+            if not self.steerable(ac, self.telemetry.get(sysid)):
                 continue
             if ac.status is AircraftStatus.DEAD and ac.landing:
                 self.timeline.add(now, "tcas", ac.name, "clear of conflict: landing again")
@@ -256,8 +262,8 @@ class Avoidance:
         after the way back. If not, the way back is sent again."""
         for sysid, r in list(self._resumes.items()):
             ac = fleet.get(sysid)
-            if ac is None or not self.steerable(ac) or ac.status is AircraftStatus.DEAD and (
-                    ac.landing or ac.holding):
+            if ac is None or not self.steerable(ac, self.telemetry.get(sysid)) or (
+                    ac.status is AircraftStatus.DEAD and (ac.landing or ac.holding)):
                 del self._resumes[sysid]
                 continue
             v = self.telemetry.get(sysid)
@@ -276,15 +282,22 @@ class Avoidance:
                                                                       self.here(v)), None))
 
     @staticmethod
-    def steerable(ac: Aircraft) -> bool:
+    def steerable(ac: Aircraft, v: VehicleState) -> bool:
         """Whether TCAS commands it. A DEAD aircraft still in the air is
-        traffic all the same: one coming down on a landing, or a revived one
-        flying the planner's mission back to standby, is steered like a live
-        one (two of them once met 9 m apart, neither told to move), and so is
-        one being relaunched (a revived copter took off under the one that had
-        taken over its task: 0 m and 4.9 m), or one holding for its landing. One whose link is lost, or that a
-        pilot, another GCS or its own failsafe has taken, is left to them."""
+        traffic all the same: one coming down on a landing the planner
+        ordered, or a revived one flying the planner's mission back to
+        standby, is steered like a live one (two of them once met 9 m apart,
+        neither told to move), and so is one being relaunched (a revived
+        copter took off under the one that had taken over its task: 0 m and
+        4.9 m), or one holding for its landing. One whose link is lost, or
+        that a pilot, another GCS or its own failsafe has taken, is left to
+        them: so is one on its battery failsafe's landing, which must come
+        down now (the soak, seed 300021: a PX4 copter on its battery
+        failsafe, told HOLD at TCAS's 20 m floor, climbed back from 2 m
+        under the one that had taken its inspection over, again and again)."""
         if ac.profile is None:
+            return False
+        if ac.status is AircraftStatus.DEAD and v.battery_failing and not (ac.reviving or ac.standby_pending):
             return False
         return (ac.status is not AircraftStatus.DEAD or ac.landing or ac.holding
                 or ac.standby_pending or ac.reviving)
