@@ -43,6 +43,19 @@ def test_the_choice_is_always_clear_and_in_the_band(reserved):
             assert all(abs(z - r) >= SEP - 1e-6 for r in reserved)
 
 
+def test_nothing_under_one_coming_down_is_clear():
+    """A DEAD aircraft landing from 25 m (soak seed 300021): its replacement
+    at that very point goes 2 x ALIM over it, never under it, even for an
+    inspection, which may otherwise descend."""
+    assert deconflicted_altitude(25.0, [], SEP, 20.0, 150.0, may_descend=True, columns=[25.0]) == 55.0
+    assert deconflicted_altitude(25.0, [], SEP, 20.0, 150.0, may_descend=True, columns=[10.0]) == 40.0
+    assert deconflicted_altitude(80.0, [], SEP, 20.0, 150.0, may_descend=True, columns=[25.0]) == 80.0
+    # at the ceiling: nothing clear (not below it)
+    assert deconflicted_altitude(130.0, [], SEP, 20.0, 150.0, may_descend=True, columns=[130.0]) is None
+    # with a lost-link one's band too: over both
+    assert deconflicted_altitude(25.0, [60.0], SEP, 20.0, 150.0, may_descend=True, columns=[25.0]) == 90.0
+
+
 def test_passes_near_a_point_on_or_beside_the_path():
     path = [(0.0, 0.0), (100.0, 0.0), (100.0, 50.0)]
     assert passes_near(path, (50.0, 9.0), 10.0)

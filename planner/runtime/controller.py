@@ -1095,26 +1095,45 @@ class MissionController:
                 and b.death_reason.startswith("no heartbeat") and v.airborne
                 and link_lost(now, v, self.mission.heartbeat_timeout))
 
+    def _coming_down(self, now: float, b: Aircraft) -> bool:
+        """DEAD, heard, still in the air, and not being flown back to standby
+        by the planner: on its battery failsafe's landing, on a landing the
+        planner ordered, or holding for one. It comes down from where it is
+        now, seen until it is on the ground (landed state, or altitude)."""
+        v = self.vehicle(b)
+        return (b.status is AircraftStatus.DEAD and v.has_position and v.airborne
+                and not (b.reviving or b.standby_pending)
+                and not link_lost(now, v, self.mission.heartbeat_timeout))
+
     def _clear_altitude(self, ac: Aircraft, task: Task) -> float:
         """The task's altitude, or one 2 x ALIM (TCAS's alert height) clear of
-        the last altitude of every lost-link aircraft whose task this is or
-        whose last position the mission passes within the distance it flies
-        in a heartbeat timeout (planner.runtime.lost_link). Kept to the end of
-        the task: simpler than a second upload, and TCAS sees both once the
-        lost one is heard again."""
+        the last altitude of every lost-link aircraft, and above every DEAD
+        aircraft still coming down, whose task this is or whose position the
+        mission passes within the distance it flies in a heartbeat timeout
+        (planner.runtime.lost_link). Kept to the end of the task: simpler than
+        a second upload, and TCAS sees both once the lost one is heard again
+        (the one coming down is seen all along, and lands unhindered)."""
         alt = self._task_altitude(task)
         now, t = self.now(), self.mission.tcas
         v = self.vehicle(ac)
         path = [(v.x, v.y)] + [p for lane in task.lanes[task.next_lane:] for p in (lane.start, lane.end)]
+
+        def near(b: Aircraft, where: tuple[float, float]) -> bool:
+            return b.name in task.flown_by or passes_near(
+                path, where, b.spec.cruise_speed * self.mission.heartbeat_timeout + t.dmod)
+
         lost = [b for b in self.state.aircraft.values() if b is not ac and self._lost_in_flight(now, b)
-                and (b.name in task.flown_by or passes_near(
-                    path, b.death[:2], b.spec.cruise_speed * self.mission.heartbeat_timeout + t.dmod))]
-        if not lost:
+                and near(b, b.death[:2])]
+        down = [(b, self.vehicle(b)) for b in self.state.aircraft.values() if b is not ac
+                and self._coming_down(now, b) and near(b, (self.vehicle(b).x, self.vehicle(b).y))]
+        if not lost and not down:
             return alt
         chosen = deconflicted_altitude(alt, [b.death[2] for b in lost], max(2 * t.alim, t.zthr),
                                        t.min_altitude, t.max_altitude,
-                                       may_descend=isinstance(task.spec, InspectTask))
-        seen = ", ".join(f"{b.name} (last heard at {b.death[2]:.0f} m)" for b in lost)
+                                       may_descend=isinstance(task.spec, InspectTask),
+                                       columns=[w.alt for _, w in down])
+        seen = ", ".join([f"{b.name} (last heard at {b.death[2]:.0f} m, link lost)" for b in lost]
+                         + [f"{b.name} (DEAD, coming down from {w.alt:.0f} m)" for b, w in down])
         if chosen is None:
             self.timeline.add(now, "airspace", ac.name,
                               f"{task.name} at {alt:.0f} m, TCAS only: no altitude within "
@@ -1123,7 +1142,7 @@ class MissionController:
         if chosen != alt:
             self.timeline.add(now, "airspace", ac.name,
                               f"{task.name} at {chosen:.0f} m, not {alt:.0f} m: clear of {seen}, "
-                              f"whose link is lost and who may still fly there unseen")
+                              f"who may still fly there")
         return chosen
 
     def _plan_task(self, ac: Aircraft, task: Task) -> PlannedMission:

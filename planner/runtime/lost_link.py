@@ -8,6 +8,12 @@ what it cannot hear, so whoever takes its task over, or is sent through
 where it was last seen, flies at an altitude clear of the one it last
 reported, until it is heard again (the soak, seed 100071: a replacement on
 the same lanes at the same altitude met it 6 m apart as its link came back).
+
+An aircraft DEAD but heard and still in the air (its battery failsafe's
+landing, or a landing the planner ordered) is coming down from where it is:
+nothing below it is clear until it is seen on the ground, so whoever is sent
+there flies 2 x ALIM over it (soak seed 300021: a replacement sent to hover
+at 25 m over a PX4 copter landing from 25 m on its battery failsafe).
 """
 from __future__ import annotations
 
@@ -18,9 +24,12 @@ Point = tuple[float, float]
 
 
 def deconflicted_altitude(altitude: float, reserved: Iterable[float], separation: float,
-                          floor: float, ceiling: float, may_descend: bool) -> float | None:
+                          floor: float, ceiling: float, may_descend: bool,
+                          columns: Iterable[float] = ()) -> float | None:
     """The altitude to fly a task planned at `altitude`, at least
-    `separation` from every reserved altitude, within [floor, ceiling].
+    `separation` from every reserved altitude and `separation` above the
+    top of every column (an aircraft coming down from there to the
+    ground), within [floor, ceiling].
 
     `altitude` itself when it is clear; else the lowest clear one above it
     (a survey flown higher keeps its lanes and only widens each lane's
@@ -29,14 +38,16 @@ def deconflicted_altitude(altitude: float, reserved: Iterable[float], separation
     this altitude), the highest clear one below it. None when nothing in
     the band is clear."""
     held = sorted(reserved)
+    tops = sorted(columns)
     eps = 1e-6
 
     def clear(z: float) -> bool:
-        return floor - eps <= z <= ceiling + eps and all(abs(z - r) >= separation - eps for r in held)
+        return (floor - eps <= z <= ceiling + eps and all(abs(z - r) >= separation - eps for r in held)
+                and all(z >= c + separation - eps for c in tops))
 
     if clear(altitude):
         return altitude
-    up = sorted(z for z in (r + separation for r in held) if z > altitude and clear(z))
+    up = sorted(z for z in (r + separation for r in held + tops) if z > altitude and clear(z))
     if up:
         return up[0]
     if may_descend:
