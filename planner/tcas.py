@@ -167,6 +167,7 @@ class Tcas:
         self._bound: set[int] = set()       # sysids that cannot follow an advisory this cycle (takeoff)
         self._takeoff: dict[int, float] = {}  # where those climbs end, when known
         self._anchored: set[int] = set()    # holders kept holding when a stack grew late (_holds_for_sooner)
+        self._ahead: set[int] = set()       # made to climb ahead of a climb out in this resolution (_fixed_senses)
         self._alt: dict[int, float] = {}
         self._vz: dict[int, float] = {}
         self._planned: dict[int, float] = {}
@@ -631,6 +632,7 @@ class Tcas:
         fixed, forced = self._fixed_senses(g, alt, senses)
         senses.update(fixed)
         senses.update({x: +1 for x in forced})
+        self._ahead |= forced
         margin = s.alim / 3
 
         def room(x: int, sense: int) -> bool:
@@ -796,9 +798,84 @@ class Tcas:
             urgent = min(mates, key=lambda j: self.pairs[(min(x, j), max(x, j))].tau)
             tau = self.pairs[(min(x, urgent), max(x, urgent))].tau
             out.advisories[x] = ResolutionAdvisory(x, man.sense, man.target, urgent, tau)
+        self._spread_climbs(g, senses, alt, manoeuvres, out)
         self._part_at_band_edge(g, senses, alt, manoeuvres, out)
         self.manoeuvres = manoeuvres
         self._anchored &= {x for x, m in manoeuvres.items() if m.sense == 0}
+        self._ahead &= {x for x, m in manoeuvres.items() if m.sense > 0}
+
+    def _predicted(self, x: int, tau: float, target: float) -> float:
+        """Where x, climbing, will be in tau s: one climbing out on its own
+        path, else its response (`_response`) up to its target (or where it
+        is, if above it)."""
+        if x in self._bound:
+            return self._own_path(x, tau)
+        return min(_response(self._alt[x], self._vz[x], +1, tau, *self._rates[x]), max(target, self._alt[x]))
+
+    def _spread_climbs(self, g: "_Graph", senses: dict[int, int], alt: dict[int, float],
+                       manoeuvres: dict[int, _Manoeuvre], out: TcasDecision) -> None:
+        """Two of a stack that both climb (ahead of one climbing out under
+        them, say) start close and climb at the same rate: targets ALIM apart
+        are not enough, the upper one must be ALIM and the third above the
+        lower one *at their closest approach*, flown with the model senses
+        are chosen with (`_response`, up to the targets). Bottom up: the
+        upper's target is raised to the lower's predicted altitude there,
+        ALIM and the third, and ALIM more when it needs its full climb until
+        then (its altitude loop slows over the last metres of a step: a
+        target just enough leaves it short, found exploring); if even its
+        full climb is short, the lower one's target comes down to fit under
+        it, but not below where it is now nor below what it needs over the
+        climbing ones under it: where both cannot be met it is set halfway,
+        sharing the shortfall (within the band; the ceiling caps the top)."""
+        s = self.s
+        gap = s.alim * (1 + BEYOND)
+
+        def tau(a: int, b: int) -> float:
+            return min(max(self.pairs[(min(a, b), max(a, b))].tau, 0.0), s.tau_ta)
+
+        def climbing(x: int) -> bool:
+            return senses.get(x) == 1 and x in manoeuvres and x in alt
+
+        def set_target(x: int, z: float) -> None:
+            z = float(min(max(z, s.min_altitude), s.max_altitude))
+            manoeuvres[x] = replace(manoeuvres[x], target=z)
+            a = out.advisories[x]
+            out.advisories[x] = ResolutionAdvisory(x, a.sense, z, a.intruder, a.tau)
+
+        for x in sorted(g.members, key=lambda m: g.depth(m, g.below)):
+            if not climbing(x):
+                continue
+            for lo in sorted(g.below.get(x, ()), key=lambda m: g.depth(m, g.below)):
+                if not climbing(lo) or not {x, lo} <= self._ahead | self._bound:
+                    continue     # (other stacks: the floor in _advise)
+                if x in self._bound:
+                    # climbing out over one climbing ahead of another: its own
+                    # path; its advisory, taken after its takeoff, clears that one's
+                    if manoeuvres[x].target < manoeuvres[lo].target + gap:
+                        set_target(x, manoeuvres[lo].target + gap)
+                    continue
+                t = tau(x, lo)
+                z_lo = self._predicted(lo, t, manoeuvres[lo].target)
+                free = _response(alt[x], self._vz[x], +1, t, *self._rates[x])
+                if free < z_lo + gap and lo not in self._bound:
+                    # short even at its full climb: the lower one stays lower
+                    under = {k: self._predicted(k, tau(lo, k), manoeuvres[k].target) + gap
+                             for k in g.below.get(lo, ()) if climbing(k)}
+                    need = max(under.values(), default=-HUGE)
+                    fit = free - gap
+                    z = max(fit if need <= fit else (need + fit) / 2, alt[lo])
+                    if need > fit or free < z + gap:
+                        # the stack cannot fit: said (as pairs that cannot be parted)
+                        short = [x] + [k for k, zk in under.items() if zk > z]
+                        for key in ((min(k, lo), max(k, lo)) for k in short):
+                            if key not in out.no_room:
+                                out.no_room.append(key)
+                    if z < manoeuvres[lo].target:
+                        set_target(lo, z)
+                        z_lo = self._predicted(lo, t, z)
+                want = z_lo + gap + (s.alim if free < z_lo + gap + s.alim else 0.0)
+                if manoeuvres[x].target < want:
+                    set_target(x, want)
 
     def _part_at_band_edge(self, g: "_Graph", senses: dict[int, int], alt: dict[int, float],
                            manoeuvres: dict[int, _Manoeuvre], out: TcasDecision) -> None:

@@ -849,5 +849,37 @@ def test_three_planes_one_or_two_in_their_takeoff_climbs_keep_alim_from_the_clim
     bound = {f.sysid for f in flyers[:climbers]}
     losses, decisions = fly(flyers, 70.0)
     takeoff_stack_senses(decisions, bound)
-    # (two climbers may meet each other: both deaf, nothing can part them)
-    assert [x for x in losses if len({x[1], x[2]} & bound) == 1] == [], losses[:3]
+    # (two climbers may meet each other: both deaf, nothing can part them; nor
+    # a stack said not to fit ahead of a climber, see the next test)
+    said = {key for d, _ in decisions for key in d.no_room}
+    assert [x for x in losses if len({x[1], x[2]} & bound) == 1
+            and (min(x[1:]), max(x[1:])) not in said] == [], losses[:3]
+
+
+@settings(max_examples=2 * EXAMPLES, deadline=None)
+# found exploring (MAVCOOP_FUZZ_RANDOM=1): two planes 4 m apart both made to climb ahead of one
+# climbing out under them climbed side by side at 5 m/s, targets 20 m apart, and met 14 m apart
+@example(climbers=1, heights=[36.6, 37.4, 35.6], levels=[45.6, 30.9, 35.0], headings=[-8.0, 1.5, 7.9],
+         t_cpa=11.5, miss=2.5)
+@example(climbers=1, heights=[36.2, 39.6, 33.6], levels=[47.9, 35.1, 31.7], headings=[1.4, 2.8, 7.1],
+         t_cpa=12.8, miss=1.1)
+@example(climbers=1, heights=[33.6, 20.8, 21.5], levels=[48.1, 32.6, 37.9], headings=[-4.6, -9.0, -9.4],
+         t_cpa=8.8, miss=2.0)
+@example(climbers=1, heights=[23.5, 24.3, 28.7], levels=[43.6, 36.3, 36.8], headings=[0.6, -0.5, -1.9],
+         t_cpa=8.6, miss=1.9)
+@given(climbers=st.integers(1, 2), heights=st.lists(st.floats(20, 40), min_size=3, max_size=3),
+       levels=st.lists(st.floats(30, 55), min_size=3, max_size=3),
+       headings=st.lists(st.floats(-10, 10), min_size=3, max_size=3), t_cpa=st.floats(8, 14),
+       miss=st.floats(0, 5))
+def test_three_planes_climbing_ahead_of_a_takeoff_keep_alim_between_every_pair(
+        climbers, heights, levels, headings, t_cpa, miss):
+    """The ones made to climb ahead of a climber (and of each other) keep
+    ALIM between themselves too, not only from the climber: every pair but
+    two climbers (both deaf), unless the run said the stack could not fit
+    (no_room for that pair)."""
+    flyers = takeoff_stack(["fixedwing"] * 3, climbers, heights, levels, headings, t_cpa, miss)
+    bound = {f.sysid for f in flyers[:climbers]}
+    losses, decisions = fly(flyers, 70.0)
+    said = {key for d, _ in decisions for key in d.no_room}
+    lost = [x for x in losses if not {x[1], x[2]} <= bound and (min(x[1:]), max(x[1:])) not in said]
+    assert lost == [], lost[:3]
