@@ -23,7 +23,10 @@ NAV_TAKEOFF climbs to its altitude): it is not called non-compliant, the
 worse end of its path (staying, or keeping its climb) is assumed, and a pair
 with one such member is resolved at 2 x tau_ra; its sense is its own climb,
 and one that its climb comes up into, in a stack too, climbs ahead of it
-(`_fixed_senses`). An aircraft with nobody in
+(`_fixed_senses`); those that climb ahead of it and of each other are kept
+ALIM and a third apart at their closest approaches, flown with that same
+response model, or share the shortfall where the stack cannot fit, which is
+said in `no_room` (`_spread_climbs`). An aircraft with nobody in
 conflict above it climbs, one with nobody below it descends, one with conflicts on both
 sides holds its altitude. So within one cycle each aircraft has one sense
 for all its conflicts, the upper of every pair moves up relative to the
@@ -864,9 +867,11 @@ class Tcas:
                     need = max(under.values(), default=-HUGE)
                     fit = free - gap
                     z = max(fit if need <= fit else (need + fit) / 2, alt[lo])
-                    if need > fit or free < z + gap:
-                        # the stack cannot fit: said (as pairs that cannot be parted)
-                        short = [x] + [k for k, zk in under.items() if zk > z]
+                    if need > fit:
+                        # the stack cannot fit: the pairs left short of ALIM and the
+                        # third are said (their altitude loops may leave them short of ALIM)
+                        short = [k for k, zk in under.items() if zk > z + 1e-6]
+                        short += [x] if free - z < gap - 1e-6 else []
                         for key in ((min(k, lo), max(k, lo)) for k in short):
                             if key not in out.no_room:
                                 out.no_room.append(key)
