@@ -859,7 +859,8 @@ class Tcas:
                     continue
                 t = tau(x, lo)
                 z_lo = self._predicted(lo, t, manoeuvres[lo].target)
-                free = _response(alt[x], self._vz[x], +1, t, *self._rates[x])
+                # (its full climb, or the ceiling: under it the lower one must fit)
+                free = min(_response(alt[x], self._vz[x], +1, t, *self._rates[x]), s.max_altitude)
                 if free < z_lo + gap and lo not in self._bound:
                     # short even at its full climb: the lower one stays lower
                     under = {k: self._predicted(k, tau(lo, k), manoeuvres[k].target) + gap

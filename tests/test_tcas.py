@@ -883,3 +883,16 @@ def test_three_planes_climbing_ahead_of_a_takeoff_keep_alim_between_every_pair(
     said = {key for d, _ in decisions for key in d.no_room}
     lost = [x for x in losses if not {x[1], x[2]} <= bound and (min(x[1:]), max(x[1:])) not in said]
     assert lost == [], lost[:3]
+
+
+def test_a_stack_climbing_ahead_of_a_takeoff_under_a_low_ceiling_says_it_cannot_fit():
+    """Under a 70 m ceiling two planes at 31-35 m cannot both climb 20 m a
+    step above a climb out to 40 m: the targets stay within the band, the
+    lower one is set halfway, and the pairs left short are said (no_room)
+    rather than lost unsaid."""
+    low = TcasSettings(max_altitude=70.0)
+    flyers = takeoff_stack(["fixedwing"] * 3, 1, [36.6, 37.4, 35.6], [45.6, 30.9, 35.0], [-8.0, 1.5, 7.9], 11.5, 2.5)
+    losses, decisions = fly(flyers, 70.0, settings=low)
+    said = {key for d, _ in decisions for key in d.no_room}
+    assert all(a.target_altitude <= 70.0 for d, _ in decisions for a in d.advisories.values())
+    assert said and [x for x in losses if (min(x[1:]), max(x[1:])) not in said] == [], (losses[:3], said)
