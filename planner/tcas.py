@@ -830,6 +830,8 @@ class Tcas:
         it, but not below where it is now nor below what it needs over the
         climbing ones under it: where both cannot be met it is set halfway,
         sharing the shortfall (within the band; the ceiling caps the top)."""
+        if not self._ahead:
+            return     # (every pair below needs one made to climb ahead)
         s = self.s
         gap = s.alim * (1 + BEYOND)
 
@@ -849,7 +851,8 @@ class Tcas:
             if not climbing(x):
                 continue
             for lo in sorted(g.below.get(x, ()), key=lambda m: g.depth(m, g.below)):
-                if not climbing(lo) or not {x, lo} <= self._ahead | self._bound:
+                if not climbing(lo) or not {x, lo} <= self._ahead | self._bound \
+                        or not self._ahead & {x, lo}:
                     continue     # (other stacks: the floor in _advise)
                 if x in self._bound:
                     # climbing out over one climbing ahead of another: its own
