@@ -852,8 +852,8 @@ class Tcas:
                 continue
             for lo in sorted(g.below.get(x, ()), key=lambda m: g.depth(m, g.below)):
                 if not climbing(lo) or not {x, lo} <= self._ahead | self._bound \
-                        or not self._ahead & {x, lo}:
-                    continue     # (other stacks: the floor in _advise)
+                        or not self._ahead & {x, lo} or lo in self._bound and not g.below.get(lo):
+                    continue     # (other stacks: the floor in _advise; straight over a climber: level())
                 if x in self._bound:
                     # climbing out over one climbing ahead of another: its own
                     # path; its advisory, taken after its takeoff, clears that one's
