@@ -505,11 +505,22 @@ class Tcas:
         within ALIM and the third of where they climb to. Returns (the
         climbers' senses, the ones that must climb)."""
         s = self.s
+        gap = s.alim * (1 + BEYOND)
         fixed = {x: (+1 if self._own_path(x, HUGE) > alt[x] + CO_ALTITUDE else 0)
                  for x in g.members if x in self._bound and x in alt}
+        for x in [x for x, sense in fixed.items() if sense > 0 and x in self._takeoff]:
+            # its takeoff ends ALIM and a third below everyone above it:
+            # past it, it follows its advisory (resent when its mission item
+            # moves on), so its sense is chosen as any other's (the paper's
+            # Figure 5: yellow climbing out under red circling at 80 m
+            # levels off and comes down while red climbs)
+            # (one with others under it keeps its climb: that is what parts them)
+            above = [m for m in g.members if m in alt and x in g.below.get(m, ())]
+            top = max(self._takeoff[x], alt[x])
+            if above and not g.below.get(x) and all(alt[m] >= top + gap for m in above):
+                del fixed[x]
         if not any(fixed.values()):
             return fixed, set()
-        gap = s.alim * (1 + BEYOND)
         reach: dict[int, float] = {}       # how high a climber (its path) or one ahead of it gets
         forced: set[int] = set()
         for x in sorted(g.members, key=lambda m: g.depth(m, g.below)):
