@@ -435,6 +435,10 @@ class MissionController:
             return await self._launch_once(ac)
         finally:
             ac.launching = False
+            # idle now if seen circling meanwhile, which no status change
+            # says: a plan made without it (or being made) is looked at again (seed 500001)
+            self._planned_version = -1
+            self._changed_while_planning = True
 
     async def _launch_once(self, ac: Aircraft) -> bool:
         assert ac.profile is not None
@@ -845,8 +849,11 @@ class MissionController:
         if not any(t.status is TaskStatus.UNALLOCATED for t in self.state.tasks.values()):
             return False
         if not self._started:
-            # The paper starts the planner once every aircraft circles its standby point.
-            return all(a.status in (AircraftStatus.ALIVE, AircraftStatus.DEAD)
+            # The paper starts the planner once every aircraft circles its
+            # standby point: ALIVE with its launch exchange over (seen
+            # circling while a lost ACK is retried is not idle yet, seed
+            # 500001), or DEAD (counted out). Each launch attempt is bounded.
+            return all(a.status is AircraftStatus.DEAD or (a.status is AircraftStatus.ALIVE and not a.launching)
                        for a in self.state.aircraft.values()) and any(
                 a.idle for a in self.state.aircraft.values())
         if self.state.version == self._planned_version:
