@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 
 from planner.clock import MissionClock
+from planner.link.wire import MAV
 from planner.mission.model import AircraftStatus
 from planner.mission.xmlio import parse_mission
 from planner.profiles import ARDUCOPTER
@@ -88,3 +89,39 @@ def test_an_aircraft_idle_once_its_launch_ends_is_planned_for():
     asyncio.run(scenario())
     assert ac2.idle
     assert c._ready_to_allocate()
+
+
+def test_a_launch_accepted_but_never_seen_circling_is_counted_out():
+    """Accepted, flying, but never on its loiter item (its own failsafe took
+    it, say): UNSTARTED for ever kept the first allocation (and any
+    departure its way holds) waiting until --max-duration. Counted out
+    (DEAD) once STANDBY_GRACE past three times its flight there."""
+    c, ac1, ac2 = _circling()
+    ac2.launching = False
+    ac2.status = AircraftStatus.UNSTARTED
+    v2 = c.vehicle(ac2)
+    v2.x, v2.y, v2.alt = 0.0, 0.0, 30.0                   # its takeoff over, above HOME
+    v2.landed_state = MAV.MAV_LANDED_STATE_IN_AIR
+    ac2.plan = c.builder.standby(ac2.spec, ac2.profile, takeoff=True)
+
+    async def accepted(ac, txns) -> None:
+        return None
+
+    async def launch() -> None:
+        c._commands = accepted                           # every command ACKed (the hub is scripted)
+        c.upload = lambda ac, plan: _ok()
+        assert await c._launch(ac2)
+
+    asyncio.run(launch())
+    assert ac2.status is AircraftStatus.UNSTARTED and ac2.launched
+    c._watch_standby(100.0)
+    assert ac2.status is AircraftStatus.UNSTARTED         # still on its way
+    assert not c._ready_to_allocate()
+    c._watch_standby(100.0 + 120.0 + 3 * 130.1 / 8)       # 130 m at 8 m/s, and the grace
+    assert ac2.status is AircraftStatus.DEAD
+    assert c._ready_to_allocate()                         # ac1 circling, ac2 counted out
+
+
+async def _ok():
+    from planner.link.mission_client import TransferOutcome, TransferResult
+    return TransferOutcome(TransferResult.SUCCESS, "", None)

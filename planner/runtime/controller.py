@@ -39,6 +39,7 @@ CONTROL_PERIOD = 0.2      # mission seconds between control cycles
 LAUNCH_ATTEMPTS = 4       # standby uploads + launch commands before an aircraft is counted out
 LAUNCH_RETRY_WAIT = 3.0   # mission seconds between two launch attempts
 DEPARTURE_WAIT = 60.0     # mission seconds a launch waits before the timeline says what holds it
+STANDBY_GRACE = 120.0     # mission s past 3 x its flight time a launched aircraft has to be seen circling
 STALE_CURRENT_S = 2.0     # mission s after a start before MISSION_CURRENT counts as progress
 BANK_LIMIT_DEG = 35.0     # planning assumption for the turn radius outside zones
 UPLOAD_SETTLE = 15.0      # mission s the run's end waits for uploads in flight (2 x GIVE_UP)
@@ -116,6 +117,8 @@ class MissionController:
         self._planned_version = -1
         self._changed_while_planning = False
         self._started_at: dict[str, float] = {}   # aircraft -> when its task mission started
+        # aircraft -> mission time by which its accepted launch must be seen circling
+        self._standby_due: dict[str, float] = {}
         self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
         self.finished_reason = ""
         self._crash: tuple[str, BaseException] | None = None   # the first background task that raised
@@ -471,6 +474,8 @@ class MissionController:
             return False
         ac.launched = True
         sb = self.mission.waypoint(ac.spec.standby)
+        self._standby_due[ac.name] = self.now() + STANDBY_GRACE + 3 * math.hypot(
+            v.x - sb.x, v.y - sb.y) / ac.spec.cruise_speed
         self.timeline.add(self.now(), "launch", ac.name,
                           f"mission of {len(plan)} items accepted: {'fly to' if airborne else 'take off,'} "
                           f"circle {ac.spec.standby} ({sb.x:.0f}, {sb.y:.0f}) at {ac.planned_altitude:.0f} m")
@@ -769,6 +774,13 @@ class MissionController:
                     ac.standby_pending = False
                     self.state.set_aircraft(now, ac, AircraftStatus.ALIVE,
                                             f"circling {ac.spec.standby}")
+            due = self._standby_due.get(ac.name)
+            if ac.status is AircraftStatus.UNSTARTED and not ac.launching and due is not None and now > due:
+                # accepted, but never seen circling (flown off by its own
+                # failsafe, a mission it does not fly): counted out, so the
+                # first allocation and the departures it holds do not wait
+                # for it until --max-duration
+                self._declare_dead(now, ac, f"launched, not seen circling {ac.spec.standby} by {due:.0f} s")
 
     # -- progress: MISSION_ITEM_REACHED / MISSION_CURRENT -----------------------------
     def _on_vehicle_message(self, v: VehicleState, msg) -> None:
