@@ -14,6 +14,7 @@ from .faults import FAULTS, NAMES as FAULT_NAMES
 from .fleet import Fault, Fleet, run
 from .geo import Geo
 from .mavlink.endpoint import Link, send_all
+from .mavlink.mission_server import MissionServer
 from .mavlink.signing import VehicleSigning, read_key_file
 
 AUTOPILOTS = ("ardupilot", "px4")
@@ -117,6 +118,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--protocol-fault", action="append", default=[], choices=FAULT_NAMES, metavar="NAME",
                     help="TEST ONLY: break the MAVLink protocol in one named way (repeatable): "
                          + ", ".join(FAULT_NAMES) + "; see sitl/faults.py")
+    ap.add_argument("--mission-store", choices=("staged", "in-place"), default="staged",
+                    help="how the ArduPilot personality stores a mission upload: staged (swapped in "
+                         "whole on success, the default) or in-place (as real ArduPilot: cut to the "
+                         "new count at MISSION_COUNT, each item written as it arrives, so a failed "
+                         "upload leaves a mixed mission); PX4 vehicles always stage")
     ap.add_argument("--wind", default=None, metavar="SPEED,DIR",
                     help="constant wind: m/s, degrees it blows FROM (e.g. 8,270 = westerly)")
     ap.add_argument("--signing-key", metavar="KEYFILE",
@@ -166,6 +172,9 @@ async def _amain(ns: argparse.Namespace) -> int:
         fleet.fw = type(fleet.fw)(**{**fleet.fw.__dict__,
                                      "heading": rng.uniform(-0.05, 0.05, len(fleet.planes)) % (2 * np.pi)})
     fleet.faults = list(ns.faults)
+    for v in fleet.vehicles:
+        if isinstance(v.missions, MissionServer):      # the ArduPilot personality (PX4 stages)
+            v.missions.in_place = ns.mission_store == "in-place"
     for v in fleet.vehicles:
         v.params.set("SIM_SPEEDUP", ns.speedup)
     for name in ns.protocol_fault:

@@ -166,3 +166,42 @@ def test_a_download_request_reads_one_item_not_a_copy_of_the_mission():
     assert [m.x for m in got[1:]] == [it.x for it in items[1:]]
     assert len(homes) == 1     # seq 0's
     assert _types(srv.handle(g.wire(mav.MAVLink_mission_request_int_message(1, 1, 201, 0)), 1.0)) == ["MISSION_ACK"]
+
+
+def test_in_place_store_cuts_at_count_and_writes_each_item_as_real_ardupilot():
+    """--mission-store in-place, as ArduPilot's MissionItemProtocol: MISSION_COUNT cuts the
+    stored mission to the new count, every item received replaces (or appends) at once,
+    and neither a GCS's CANCELLED, a bad item nor the 8 s timeout undoes it: a mixed mission."""
+    srv, g = MissionServer(1, lambda: HOME, in_place=True), FakeGCS()
+    old = _items(6)
+    assert _upload(srv, g, old)[0].type == ACCEPTED
+    new = _items(3, alt=99)
+    srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 4, 0)), 10.0)
+    assert srv.count == 4 and [it.z for it in srv.items[1:]] == [50.0] * 3     # cut, not yet replaced
+    srv.handle(g.wire(new[0]), 10.1)                                             # seq 0, home: never stored
+    srv.handle(g.wire(new[1]), 10.1)
+    assert [it.z for it in srv.items[1:]] == [99.0, 50.0, 50.0]                  # item 1 replaced now
+    srv.handle(g.wire(mav.MAVLink_mission_ack_message(1, 1, CANCELLED, 0)), 10.2)   # ignored
+    t, out = 10.1, []
+    while not any(m.get_type() == "MISSION_ACK" for m in out) and t < 30:
+        t += 0.25
+        out = srv.tick(t)
+    assert out[0].type == CANCELLED
+    assert [it.z for it in srv.items[1:]] == [99.0, 50.0, 50.0] and srv.count == 4   # still mixed
+    # a longer upload appends; a bad item aborts and keeps what was written before it
+    srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 7, 0)), 40.0)
+    for it in _items(4, alt=77)[:5]:
+        srv.handle(g.wire(it), 40.1)
+    bad = _items(5, alt=float("nan"))[5]
+    assert srv.handle(g.wire(bad), 40.2)[0].get_type() == "MISSION_ACK"
+    assert srv.upload is None and [it.z for it in srv.items[1:]] == [77.0] * 4
+
+
+def test_staged_store_is_the_default():
+    """Without the option nothing changes: the count does not cut the stored mission."""
+    srv, g = _server(), FakeGCS()
+    _upload(srv, g, _items(6))
+    srv.handle(g.wire(mav.MAVLink_mission_count_message(1, 1, 3, 0)), 1.0)
+    for it in _items(1, alt=99):
+        srv.handle(g.wire(it), 1.1)
+    assert srv.count == 7 and all(it.z == 50.0 for it in srv.items[1:])

@@ -1,11 +1,15 @@
 """Mission microservice, vehicle side, as a pure state machine with ArduPilot semantics.
 
 `handle(msg, now)` and `tick(now)` return the messages to send; nothing here does
-I/O or reads a clock. seq 0 is home. Uploads are staged and only swapped in on
-success, so a failed or cancelled transfer leaves the previous mission intact.
-Divergence: real ArduPilot writes an upload in place (MissionItemProtocol
-truncates the stored mission to the new count, each item replaces or appends,
-and neither a failure nor its 8 s timeout undoes that), as PX4 does not.
+I/O or reads a clock. seq 0 is home. By default uploads are staged and only
+swapped in on success, so a failed or cancelled transfer leaves the previous
+mission intact. Real ArduPilot writes an upload in place instead
+(MissionItemProtocol::handle_mission_count truncates the stored mission to the
+new count, each item received replaces or appends, and neither a bad item, a
+GCS's CANCELLED nor its 8 s timeout undoes that), as PX4 does not: `in_place=True`
+(`python -m sitl --mission-store in-place`) does the same, for the MISSION type
+(ArduPilot's fence and rally loaders keep their own staging), so that a planner
+can be tested against the mixed mission a failed upload leaves.
 
 As ArduPilot's MissionItemProtocol / GCS_MAVLINK::handle_mission_item: an item
 whose seq is not the one requested (a duplicate, or one overtaken on the way)
@@ -146,8 +150,9 @@ def check_fence(items: list[MissionItem]) -> bool:
 class MissionServer:
     """Holds the committed mission (index 0 = home) and runs transfers."""
 
-    def __init__(self, sysid: int, home: Callable[[], MissionItem]) -> None:
+    def __init__(self, sysid: int, home: Callable[[], MissionItem], in_place: bool = False) -> None:
         self.sysid = sysid
+        self.in_place = in_place  # real ArduPilot's store: uploads written as they arrive
         self._home = home
         self._items: list[MissionItem] = [home()]
         self.upload: _Upload | None = None
@@ -287,7 +292,14 @@ class MissionServer:
             return [self._ack(peer, ACCEPTED, mtype)]
         # a repeated COUNT from the same GCS restarts the transfer
         self.upload = _Upload(peer, m.count, [None] * m.count, 0, now, now, mtype)
+        if self._writes_in_place(mtype):
+            # MissionItemProtocol_Waypoints::truncate: the stored mission is cut to the new count now
+            self._items = self._items[:max(m.count, 1)]
+            self.version += 1
         return [self._req(self.upload)]
+
+    def _writes_in_place(self, mtype: int) -> bool:
+        return self.in_place and mtype == MISSION
 
     def _on_item(self, m, peer, mtype, now) -> list:
         up = self.upload
@@ -310,6 +322,13 @@ class MissionServer:
             up.items[m.seq] = it
         else:
             up.items.append(it)
+        if self._writes_in_place(mtype) and m.seq >= 1:
+            # AP_Mission::replace_cmd / add_cmd: stored at once (seq 0, home, is never written)
+            if m.seq < len(self._items):
+                self._items[m.seq] = it
+            else:
+                self._items.append(it)
+            self.version += 1
         up.expected += 1
         if FAULTS.skip_item_request and mtype == MISSION and up.expected == 1 and up.count >= 3:
             up.items[1], up.expected = replace(it, seq=1), 2                  # test-only fault: item 1 never asked
