@@ -19,7 +19,8 @@ from ..errors import MavcoopError
 from ..geo import GeoOrigin
 from ..link.command_client import CommandOutcome, CommandTransaction
 from ..link.hub import Hub
-from ..link.mission_client import MissionUpload, TransferOutcome, mission_crc
+from ..link.mission_client import (MissionDownload, MissionUpload, TransferOutcome, TransferResult,
+                                   mission_crc, mission_difference)
 from ..link.telemetry import FleetTelemetry, VehicleState, link_lost
 from ..link.wire import AUTOPILOT_COMPID, MAV, enum_name
 from ..mission.model import AircraftStatus, AircraftType, InspectTask, Mission, SurveyTask, TaskStatus
@@ -43,6 +44,8 @@ STANDBY_GRACE = 120.0     # mission s past 3 x its flight time a launched aircra
 STALE_CURRENT_S = 2.0     # mission s after a start before MISSION_CURRENT counts as progress
 BANK_LIMIT_DEG = 35.0     # planning assumption for the turn radius outside zones
 UPLOAD_SETTLE = 15.0      # mission s the run's end waits for uploads in flight (2 x GIVE_UP)
+RESTORE_LIMIT = 60.0      # mission s a failed upload's read-back and restore may take, in all
+READ_BACK_WAIT = 12.0     # mission s of DENIED read-backs (an ArduPilot still in the cut upload: 8 s)
 
 
 class RunError(MavcoopError):
@@ -169,8 +172,81 @@ class MissionController:
                 self._record_upload(ac, plan, txn.outcome, home0)
                 self.timeline.add(self.now(), "error", ac.name, f"mission upload {txn.outcome.detail}")
             raise
+        previous = ac.plan
+        if outcome.ok or not txn.requested or previous is None or previous is plan:
+            self._record_upload(ac, plan, outcome, home0)
+            return outcome
+        if self._stop.is_set():
+            # the run's end: its settle bounds every upload, and a restore would outlast it
+            outcome = replace(outcome, detail=outcome.detail + "; previous mission not checked nor "
+                              "restored: the run is ending")
+            self._record_upload(ac, plan, outcome, home0)
+            return outcome
+        return await self._after_failed_upload(ac, plan, previous, outcome, home0)
+
+    async def _after_failed_upload(self, ac: Aircraft, plan: PlannedMission, previous: PlannedMission,
+                                   outcome: TransferOutcome, home0: bool) -> TransferOutcome:
+        """An upload failed part way, after the vehicle asked for items: real
+        ArduPilot wrote them in place over its previous mission (and cut it
+        to the new count), so it may now fly a mixed mission; PX4 and staged
+        vehicles kept the previous one. Read the mission back: the previous
+        one intact, nothing is sent; the new one whole, the upload did
+        succeed; anything else, upload the previous plan again (recorded as an
+        upload of it, after this failure) and read it back. Bounded by
+        RESTORE_LIMIT mission seconds; the failure's detail says what came of it."""
+        first = 1 if home0 else 0
+        restore: TransferOutcome | None = None
+        try:
+            note, held = await asyncio.wait_for(self._read_back(ac), self.clock.to_wall(RESTORE_LIMIT / 2))
+            if held is not None:
+                if mission_difference(previous.items, held, first) is None:
+                    note = "previous mission read back intact"
+                elif mission_difference(plan.items, held, first) is None:
+                    outcome = TransferOutcome(TransferResult.SUCCESS, outcome.detail + "; read back, "
+                                              "the vehicle holds this mission whole", None, plan.items)
+                    self._record_upload(ac, plan, outcome, home0)
+                    return outcome
+                else:
+                    seq, what = mission_difference(previous.items, held, first)   # type: ignore[misc]
+                    note, restore = await asyncio.wait_for(self._restore(ac, previous, home0),
+                                                           self.clock.to_wall(RESTORE_LIMIT / 2))
+                    note = f"read back mixed (item {seq}: {what}); {note}"
+        except asyncio.TimeoutError:
+            note = f"restore failed: not done within {RESTORE_LIMIT:.0f} s"
+        except asyncio.CancelledError:
+            self._record_upload(ac, plan, replace(outcome, detail=outcome.detail + "; restore cut off"), home0)
+            raise
+        outcome = replace(outcome, detail=f"{outcome.detail}; {note}")
         self._record_upload(ac, plan, outcome, home0)
-        return outcome
+        if restore is not None:
+            self._record_upload(ac, previous, restore, home0)
+        return outcome                     # the caller puts the failure, this detail included, in the timeline
+
+    async def _read_back(self, ac: Aircraft) -> tuple[str, tuple | None]:
+        """The vehicle's mission, asked again while it refuses (ArduPilot
+        answers DENIED until its own 8 s timeout ends the cut upload)."""
+        end = self.now() + READ_BACK_WAIT
+        while True:
+            down = await self.hub.run(MissionDownload(ac.spec.sysid, AUTOPILOT_COMPID))
+            if down.ok:
+                return "", down.items
+            if self.now() >= end:
+                return f"restore failed: the mission could not be read back ({down.detail})", None
+            await self.clock.sleep(1.0)
+
+    async def _restore(self, ac: Aircraft, previous: PlannedMission, home0: bool) -> tuple[str, TransferOutcome]:
+        """Upload the previous plan again and read it back field by field."""
+        txn = MissionUpload(ac.spec.sysid, AUTOPILOT_COMPID, list(previous.items), home_at_seq0=home0)
+        done: TransferOutcome = await self.hub.run(txn)
+        if not done.ok:
+            return f"restore failed: at item {done.item}: {done.detail}", done
+        why, held = await self._read_back(ac)
+        if held is None:
+            return why, done
+        diff = mission_difference(previous.items, held, 1 if home0 else 0)
+        if diff is not None:
+            return f"restore failed: read back, item {diff[0]} differs: {diff[1]}", done
+        return "previous mission restored (read back)", replace(done, detail=f"restore: {done.detail}")
 
     def _record_upload(self, ac: Aircraft, plan: PlannedMission, outcome: TransferOutcome,
                        home0: bool) -> None:

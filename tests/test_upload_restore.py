@@ -1,0 +1,105 @@
+"""An upload that fails part way against `python -m sitl` in its own process,
+on real UDP, through the controller: the new mission's item BAD is refused
+(NaN altitude: MISSION_ACK INVALID_PARAM7) after the vehicle took items
+1..BAD-1. With `--mission-store in-place` (what real ArduPilot does:
+MissionItemProtocol cut the stored mission to the new count and wrote each
+item as it came) the vehicle then holds a mixed mission; the controller
+reads it back, uploads the previous plan again and says so. Staged (the
+default, as PX4) the previous mission is read back intact and nothing more
+is sent. The vehicle's mission is read over a second, separate link."""
+from __future__ import annotations
+
+import asyncio
+import random
+
+import pytest
+
+from planner.clock import MissionClock
+from planner.link.hub import Hub
+from planner.link.mission_client import MissionDownload, mission_crc, mission_difference
+from planner.link.wire import MissionItem
+from planner.mission.xmlio import load_mission
+from planner.runtime.controller import MissionController, RunOptions
+from planner.runtime.missions import PlannedMission
+from planner.runtime.timeline import Timeline
+
+from .support import ROOT, free_udp_port
+from .test_lossy_links import _mission
+
+SPEEDUP = 20.0
+BAD = 6         # the refused item of the new mission
+COUNT = 12      # longer than the old one: in place, items 1..BAD-1 replaced, the rest cut
+
+
+async def _wait(condition, what: str, wall: float = 30.0) -> None:
+    loop = asyncio.get_running_loop()
+    end = loop.time() + wall
+    while not condition():
+        if loop.time() > end:
+            raise AssertionError(f"timed out waiting for {what}")
+        await asyncio.sleep(0.01)
+
+
+async def _read_back(hub: Hub) -> tuple[MissionItem, ...]:
+    loop = asyncio.get_running_loop()
+    end = loop.time() + 30.0
+    while True:
+        down = await hub.run(MissionDownload(1, 1))
+        if down.ok:
+            return down.items
+        assert loop.time() < end, f"no read-back: {down.detail}"
+
+
+@pytest.mark.parametrize("store", ["in-place", "staged"])
+def test_a_failed_upload_leaves_the_previous_mission(processes, store):
+    port, check_port = free_udp_port(), free_udp_port()
+    processes.start("-m", "sitl", "--vehicle", "fixedwing", "--speedup", str(SPEEDUP),
+                    "--mission-store", store,
+                    "--gcs", f"udp:127.0.0.1:{port}", "--api-port-base", "0",
+                    "--out", f"udp:127.0.0.1:{check_port}")
+
+    async def main():
+        clock = MissionClock(SPEEDUP)
+        hub, check = Hub(clock), Hub(clock, sysid=254)
+        try:
+            await hub.connect(f"udpin:127.0.0.1:{port}")
+            await check.connect(f"udpin:127.0.0.1:{check_port}")
+            await _wait(lambda: 1 in hub.routes and 1 in check.routes, "the vehicle's heartbeat")
+            c = MissionController(load_mission(ROOT / "missions" / "two-planes.xml"), hub, clock,
+                                  Timeline(), RunOptions(tcas=False))
+            ac = next(a for a in c.state.aircraft.values() if a.spec.sysid == 1)
+            rng = random.Random(5)
+            old = PlannedMission(tuple(_mission(rng, 8, True)), loiter_seq=7)
+            assert (await c.upload(ac, old)).ok
+            ac.plan = old
+            items = _mission(rng, COUNT, True)
+            items[BAD] = MissionItem(items[BAD].command, items[BAD].frame, x=items[BAD].x,
+                                     y=items[BAD].y, z=float("nan"))
+            new = PlannedMission(tuple(items), loiter_seq=COUNT - 1)
+            restarts = []       # the vehicle asking for item 0: one per upload it receives
+            hub.subscribe(lambda m: restarts.append(1) if m.get_type() == "MISSION_REQUEST_INT"
+                          and m.get_srcSystem() == 1 and m.seq == 0 else None)
+
+            outcome = await c.upload(ac, new)
+            assert not outcome.ok and outcome.item == BAD and "INVALID_PARAM7" in outcome.detail
+            held = await _read_back(check)
+            assert mission_difference(old.items, held, 1) is None, (
+                f"the vehicle holds a mixed mission ({len(held)} items): {outcome.detail}")
+            records = c.uploads
+            if store == "in-place":
+                assert "read back mixed" in outcome.detail
+                assert "previous mission restored (read back)" in outcome.detail
+                assert len(restarts) == 2                       # the failed upload, the restore
+                assert [r.result for r in records] == ["success", "rejected", "success"]
+            else:
+                assert "previous mission read back intact" in outcome.detail
+                assert len(restarts) == 1, "a restore upload was sent to a vehicle that kept its mission"
+                assert [r.result for r in records] == ["success", "rejected"]
+            # the soak's verdict: the vehicle must hold the last successful upload
+            last_good = [r for r in records if r.result == "success"][-1]
+            assert last_good.crc == mission_crc(held, 1) == mission_crc(old.items, 1)
+        finally:
+            await hub.close()
+            await check.close()
+
+    asyncio.run(main())
