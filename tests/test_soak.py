@@ -84,6 +84,22 @@ def test_upload_verdicts_count_mixed_and_wrong_missions():
     assert ok["wrong"] == 0
 
 
+def test_a_restored_previous_mission_is_not_counted_wrong():
+    """The controller records a restore (planner/runtime/controller.py
+    _after_failed_upload) as a successful upload of the previous plan after
+    the failure: a vehicle holding that plan at the end is right, one left
+    mixed by a failed restore is wrong."""
+    ups = [{"sysid": 1, "crc": 10, "result": "success", "detail": "accepted"},
+           {"sysid": 1, "crc": 20, "result": "rejected",
+            "detail": "vehicle answered ... after item 6 ...; previous mission restored (read back)"},
+           {"sysid": 1, "crc": 10, "result": "success", "detail": "restore: accepted"}]
+    ok = soak.upload_verdicts(ups, {1: 1}, {1: 1}, {1: [1, 10]}, {1: 10})
+    assert (ok["succeeded"], ok["failed_cleanly"], ok["wrong"]) == (2, 1, 0)
+    failed = [ups[0], dict(ups[1], detail="...; restore failed: ..."),
+              {"sysid": 1, "crc": 10, "result": "timeout", "detail": "no answer ..."}]
+    assert soak.upload_verdicts(failed, {1: 1}, {1: 1}, {1: [1, 10]}, {1: 77})["wrong"] == 1
+
+
 def test_memory_growth_ignores_start_up_and_counts_a_leak():
     flat = [9_000, 40_000] + [90_000 + (i % 3) * 100 for i in range(30)] + [120_000]
     assert soak.memory_growth_kb(flat) < 1_000

@@ -98,6 +98,12 @@ def test_a_failed_upload_leaves_the_previous_mission(processes, store):
             # the soak's verdict: the vehicle must hold the last successful upload
             last_good = [r for r in records if r.result == "success"][-1]
             assert last_good.crc == mission_crc(held, 1) == mission_crc(old.items, 1)
+            if store == "in-place":
+                # the run's end: no read-back nor restore (its settle bounds every upload)
+                c.stop("the test ends")
+                outcome = await c.upload(ac, new)
+                assert not outcome.ok and "not checked nor restored: the run is ending" in outcome.detail
+                assert len(restarts) == 3 and len(c.uploads) == 4
         finally:
             await hub.close()
             await check.close()

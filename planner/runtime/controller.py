@@ -196,6 +196,7 @@ class MissionController:
         RESTORE_LIMIT mission seconds; the failure's detail says what came of it."""
         first = 1 if home0 else 0
         restore: TransferOutcome | None = None
+        sent: list[MissionUpload] = []     # the restore upload, once started (recorded however it ends)
         try:
             note, held = await asyncio.wait_for(self._read_back(ac), self.clock.to_wall(RESTORE_LIMIT / 2))
             if held is not None:
@@ -208,13 +209,16 @@ class MissionController:
                     return outcome
                 else:
                     seq, what = mission_difference(previous.items, held, first)   # type: ignore[misc]
-                    note, restore = await asyncio.wait_for(self._restore(ac, previous, home0),
+                    note, restore = await asyncio.wait_for(self._restore(ac, previous, home0, sent),
                                                            self.clock.to_wall(RESTORE_LIMIT / 2))
                     note = f"read back mixed (item {seq}: {what}); {note}"
         except asyncio.TimeoutError:
             note = f"restore failed: not done within {RESTORE_LIMIT:.0f} s"
+            restore = sent[0].outcome if sent else None
         except asyncio.CancelledError:
             self._record_upload(ac, plan, replace(outcome, detail=outcome.detail + "; restore cut off"), home0)
+            if sent and sent[0].outcome is not None:
+                self._record_upload(ac, previous, sent[0].outcome, home0)
             raise
         outcome = replace(outcome, detail=f"{outcome.detail}; {note}")
         self._record_upload(ac, plan, outcome, home0)
@@ -234,18 +238,21 @@ class MissionController:
                 return f"restore failed: the mission could not be read back ({down.detail})", None
             await self.clock.sleep(1.0)
 
-    async def _restore(self, ac: Aircraft, previous: PlannedMission, home0: bool) -> tuple[str, TransferOutcome]:
+    async def _restore(self, ac: Aircraft, previous: PlannedMission, home0: bool,
+                       sent: list[MissionUpload]) -> tuple[str, TransferOutcome]:
         """Upload the previous plan again and read it back field by field."""
         txn = MissionUpload(ac.spec.sysid, AUTOPILOT_COMPID, list(previous.items), home_at_seq0=home0)
+        sent.append(txn)
         done: TransferOutcome = await self.hub.run(txn)
         if not done.ok:
             return f"restore failed: at item {done.item}: {done.detail}", done
         why, held = await self._read_back(ac)
         if held is None:
-            return why, done
+            return why, replace(done, detail=f"restore: {done.detail}, not read back")
         diff = mission_difference(previous.items, held, 1 if home0 else 0)
         if diff is not None:
-            return f"restore failed: read back, item {diff[0]} differs: {diff[1]}", done
+            why = f"restore failed: read back, item {diff[0]} differs: {diff[1]}"
+            return why, TransferOutcome(TransferResult.REJECTED, why, diff[0])
         return "previous mission restored (read back)", replace(done, detail=f"restore: {done.detail}")
 
     def _record_upload(self, ac: Aircraft, plan: PlannedMission, outcome: TransferOutcome,
