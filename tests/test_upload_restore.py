@@ -109,3 +109,73 @@ def test_a_failed_upload_leaves_the_previous_mission(processes, store):
             await check.close()
 
     asyncio.run(main())
+
+
+def test_an_upload_cut_by_the_link_is_restored_on_an_in_place_vehicle(processes):
+    """The link loses the vehicle's requests from item `cut` on, until a
+    MISSION_ACK ends the upload (the planner's CANCELLED, which ArduPilot
+    ignores, or the vehicle's own):
+    the in-place vehicle holds the new mission's first items over its old
+    ones and still receives (downloads DENIED until its own 8 s timeout).
+    The controller waits that out, restores the previous plan and says so."""
+    from .lossproxy import LossProxy
+
+    cut = 4
+    port, check_port = free_udp_port(), free_udp_port()
+
+    async def main():
+        proxy = await LossProxy(("127.0.0.1", port)).start()
+        cutting = [True]
+        to_planner, to_vehicle = proxy._from_downstream, proxy._from_upstream
+
+        def lose_late_requests(data: bytes, peer) -> None:
+            msgs = mav_parser().parse_buffer(data) or []
+            if cutting[0] and any(m.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST")
+                                  and m.seq >= cut for m in msgs):
+                return
+            to_planner(data, peer)
+
+        def heal_on_give_up(peer, data: bytes) -> None:
+            msgs = mav_parser().parse_buffer(data) or []
+            if any(m.get_type() == "MISSION_ACK" for m in msgs):
+                cutting[0] = False            # the link is back for the read-back and the restore
+            to_vehicle(peer, data)
+        proxy._from_downstream, proxy._from_upstream = lose_late_requests, heal_on_give_up
+        processes.start("-m", "sitl", "--vehicle", "fixedwing", "--speedup", str(SPEEDUP),
+                        "--mission-store", "in-place", "--gcs", f"udp:127.0.0.1:{proxy.address[1]}",
+                        "--api-port-base", "0", "--out", f"udp:127.0.0.1:{check_port}")
+        clock = MissionClock(SPEEDUP)
+        hub, check = Hub(clock), Hub(clock, sysid=254)
+        try:
+            await hub.connect(f"udpin:127.0.0.1:{port}")
+            await check.connect(f"udpin:127.0.0.1:{check_port}")
+            await _wait(lambda: 1 in hub.routes and 1 in check.routes, "the vehicle's heartbeat")
+            c = MissionController(load_mission(ROOT / "missions" / "two-planes.xml"), hub, clock,
+                                  Timeline(), RunOptions(tcas=False))
+            ac = next(a for a in c.state.aircraft.values() if a.spec.sysid == 1)
+            rng = random.Random(9)
+            cutting[0] = False
+            old = PlannedMission(tuple(_mission(rng, 10, True)), loiter_seq=9)
+            assert (await c.upload(ac, old)).ok
+            ac.plan = old
+            cutting[0] = True
+            new = PlannedMission(tuple(_mission(rng, 16, True)), loiter_seq=15)
+            outcome = await c.upload(ac, new)
+            # ended by the planner's give-up or the vehicle's own 8 s timeout (its CANCELLED)
+            assert outcome.result.value in ("timeout", "rejected") and outcome.item == cut - 1, outcome
+            held = await _read_back(check)
+            assert mission_difference(old.items, held, 1) is None, (
+                f"the vehicle holds a mixed mission ({len(held)} items): {outcome.detail}")
+            assert "previous mission restored (read back)" in outcome.detail, outcome.detail
+            assert [r.result for r in c.uploads] == ["success", outcome.result.value, "success"]
+        finally:
+            proxy.close()
+            await hub.close()
+            await check.close()
+
+    asyncio.run(main())
+
+
+def mav_parser():
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+    return mav.MAVLink(None)
