@@ -300,7 +300,9 @@ class MissionUpload(_Transaction):
         truncates the stored mission to the new count, each item accepted
         then replaces or appends; a failure or its 8 s timeout undoes
         nothing): said in the outcome, since such a vehicle does not keep
-        its previous mission. PX4 (and the built-in SITL) write to a spare
+        its previous mission (the controller then reads it back and restores
+        the previous plan: MissionController._after_failed_upload). PX4 (and
+        the built-in SITL, unless `--mission-store in-place`) write to a spare
         slot and switch on the final ACK only."""
         if not self.home_at_seq0:
             return ""
