@@ -89,6 +89,7 @@ def test_a_failed_upload_leaves_the_previous_mission(processes, store):
             if store == "in-place":
                 assert "read back mixed" in outcome.detail
                 assert "previous mission restored (read back)" in outcome.detail
+                assert "upload a mission again" not in outcome.detail   # the guess gives way to the read-back
                 assert len(restarts) == 2                       # the failed upload, the restore
                 assert [r.result for r in records] == ["success", "rejected", "success"]
             else:

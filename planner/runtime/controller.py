@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import re
 from dataclasses import dataclass, field, replace
 
 from ..allocation import Candidate, Job, allocate
@@ -220,7 +221,11 @@ class MissionController:
             if sent and sent[0].outcome is not None:
                 self._record_upload(ac, previous, sent[0].outcome, home0)
             raise
-        outcome = replace(outcome, detail=f"{outcome.detail}; {note}")
+        detail = outcome.detail
+        if note.startswith(("previous mission", "read back mixed")) and "restore failed" not in note:
+            # read back: what it holds is known now, not the guess for real ArduPilot
+            detail = re.sub(r" \(real ArduPilot, which writes uploads in place[^)]*\)", "", detail)
+        outcome = replace(outcome, detail=f"{detail}; {note}")
         self._record_upload(ac, plan, outcome, home0)
         if restore is not None:
             self._record_upload(ac, previous, restore, home0)
