@@ -151,3 +151,32 @@ def tolerant_copy(mission_file: Path, folder: Path) -> Path:
     copy = folder / mission_file.name
     copy.write_text(text.replace('heartbeat_timeout="5"', 'heartbeat_timeout="30"'))
     return copy
+
+
+def soak_module():
+    """scripts/soak.py as a module, loaded once per process (its checks are
+    used by the end-to-end tests; dataclasses look their module up in
+    sys.modules, so it is registered there first)."""
+    import importlib.util
+    if "soak" not in sys.modules:
+        spec = importlib.util.spec_from_file_location("soak", ROOT / "scripts" / "soak.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["soak"] = module
+        spec.loader.exec_module(module)
+    return sys.modules["soak"]
+
+
+async def read_back_mission(hub, sysid: int = 1, limit: float = 30.0) -> tuple:
+    """The vehicle's mission over a read-back link; a vehicle still
+    receiving a cut upload answers DENIED until its own timeout (ArduPilot
+    8 s, PX4 5 s of sim time): ask again until it answers, `limit` wall s."""
+    import asyncio
+
+    from planner.link.mission_client import MissionDownload
+    loop = asyncio.get_running_loop()
+    end = loop.time() + limit
+    while True:
+        down = await hub.run(MissionDownload(sysid, 1))
+        if down.ok:
+            return down.items
+        assert loop.time() < end, f"no read-back: {down.detail}"

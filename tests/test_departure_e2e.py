@@ -8,24 +8,15 @@ GUIDED takeoff, through the first one's level as it came over: 8.7 m and
 2.2 m apart. Now it waits until the first has flown past its way."""
 from __future__ import annotations
 
-import importlib.util
-import sys
-
 from planner.departures import path_distance
 from planner.geo import GeoOrigin
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port, run_planner, start_fleet
+from .support import soak_module, free_udp_port, run_planner, start_fleet
 
 SPEEDUP = 10
 
-if "soak" in sys.modules:      # loaded by tests/test_soak.py already
-    soak = sys.modules["soak"]
-else:
-    _spec = importlib.util.spec_from_file_location("soak", ROOT / "scripts" / "soak.py")
-    soak = importlib.util.module_from_spec(_spec)
-    sys.modules["soak"] = soak      # dataclasses look their module up there
-    _spec.loader.exec_module(soak)
+soak = soak_module()
 
 MISSION = """<?xml version="1.0" encoding="UTF-8"?>
 <mission name="crossing-departures">

@@ -9,25 +9,17 @@ inspection never ended. Now the replacement works 2 x ALIM over the one
 coming down, TCAS never stops a failsafe landing, and the run finishes."""
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 
 from planner.geo import GeoOrigin
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port, run_planner
+from .support import soak_module, free_udp_port, run_planner
 
 SPEEDUP = 15
 KILL_AT = 61        # mission s: ac2 is hovering on t1 then (it arrives about 50 s)
 
-if "soak" in sys.modules:      # loaded by another test already
-    soak = sys.modules["soak"]
-else:
-    _spec = importlib.util.spec_from_file_location("soak", ROOT / "scripts" / "soak.py")
-    soak = importlib.util.module_from_spec(_spec)
-    sys.modules["soak"] = soak      # dataclasses look their module up there
-    _spec.loader.exec_module(soak)
+soak = soak_module()
 
 MISSION = """<?xml version="1.0" encoding="UTF-8"?>
 <mission name="failsafe-landing">

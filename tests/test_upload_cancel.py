@@ -16,12 +16,12 @@ import pytest
 
 from planner.clock import MissionClock
 from planner.link.hub import Hub
-from planner.link.mission_client import (MissionDownload, MissionUpload, TransferResult,
+from planner.link.mission_client import (MissionUpload, TransferResult,
                                          mission_difference)
 from planner.link.wire import MAV, MissionItem
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from .support import free_udp_port
+from .support import free_udp_port, read_back_mission
 from .test_lossy_links import _mission
 
 SPEEDUP = 20.0
@@ -38,17 +38,7 @@ async def _wait(condition, what: str, wall: float = 30.0) -> None:
         await asyncio.sleep(0.01)
 
 
-async def _read_back(hub: Hub) -> tuple[MissionItem, ...]:
-    """The vehicle's mission over the read-back link; a vehicle still
-    receiving the cut upload answers DENIED until its own timeout (ArduPilot
-    8 s, PX4 5 s of sim time): ask again until it answers."""
-    loop = asyncio.get_running_loop()
-    end = loop.time() + 30.0
-    while True:
-        down = await hub.run(MissionDownload(1, 1))
-        if down.ok:
-            return down.items
-        assert loop.time() < end, f"no read-back: {down.detail}"
+_read_back = read_back_mission
 
 
 @pytest.mark.parametrize("kind", ["fixedwing", "multirotor:px4"])

@@ -16,14 +16,14 @@ import pytest
 
 from planner.clock import MissionClock
 from planner.link.hub import Hub
-from planner.link.mission_client import MissionDownload, mission_crc, mission_difference
+from planner.link.mission_client import mission_crc, mission_difference
 from planner.link.wire import MissionItem
 from planner.mission.xmlio import load_mission
 from planner.runtime.controller import MissionController, RunOptions
 from planner.runtime.missions import PlannedMission
 from planner.runtime.timeline import Timeline
 
-from .support import ROOT, free_udp_port
+from .support import ROOT, free_udp_port, read_back_mission
 from .test_lossy_links import _mission
 
 SPEEDUP = 20.0
@@ -40,14 +40,7 @@ async def _wait(condition, what: str, wall: float = 30.0) -> None:
         await asyncio.sleep(0.01)
 
 
-async def _read_back(hub: Hub) -> tuple[MissionItem, ...]:
-    loop = asyncio.get_running_loop()
-    end = loop.time() + 30.0
-    while True:
-        down = await hub.run(MissionDownload(1, 1))
-        if down.ok:
-            return down.items
-        assert loop.time() < end, f"no read-back: {down.detail}"
+_read_back = read_back_mission
 
 
 @pytest.mark.parametrize("store", ["in-place", "staged"])
