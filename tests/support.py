@@ -180,3 +180,14 @@ async def read_back_mission(hub, sysid: int = 1, limit: float = 30.0) -> tuple:
         if down.ok:
             return down.items
         assert loop.time() < end, f"no read-back: {down.detail}"
+
+
+async def wait_until(condition, what: str, wall: float = 30.0) -> None:
+    """Poll `condition` on the running loop until it holds, `wall` s at most."""
+    import asyncio
+    loop = asyncio.get_running_loop()
+    end = loop.time() + wall
+    while not condition():
+        if loop.time() > end:
+            raise AssertionError(f"timed out waiting for {what}")
+        await asyncio.sleep(0.01)

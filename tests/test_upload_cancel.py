@@ -21,7 +21,7 @@ from planner.link.mission_client import (MissionUpload, TransferResult,
 from planner.link.wire import MAV, MissionItem
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from .support import free_udp_port, read_back_mission
+from .support import free_udp_port, read_back_mission, wait_until
 from .test_lossy_links import _mission
 
 SPEEDUP = 20.0
@@ -29,15 +29,7 @@ CUT_AT = 4          # the upload is cancelled once the vehicle asks for this ite
 COUNT = 30
 
 
-async def _wait(condition, what: str, wall: float = 30.0) -> None:
-    loop = asyncio.get_running_loop()
-    end = loop.time() + wall
-    while not condition():
-        if loop.time() > end:
-            raise AssertionError(f"timed out waiting for {what}")
-        await asyncio.sleep(0.01)
-
-
+_wait = wait_until
 _read_back = read_back_mission
 
 

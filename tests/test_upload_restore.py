@@ -23,7 +23,7 @@ from planner.runtime.controller import MissionController, RunOptions
 from planner.runtime.missions import PlannedMission
 from planner.runtime.timeline import Timeline
 
-from .support import ROOT, free_udp_port, read_back_mission
+from .support import ROOT, free_udp_port, read_back_mission, wait_until
 from .test_lossy_links import _mission
 
 SPEEDUP = 20.0
@@ -31,15 +31,7 @@ BAD = 6         # the refused item of the new mission
 COUNT = 12      # longer than the old one: in place, items 1..BAD-1 replaced, the rest cut
 
 
-async def _wait(condition, what: str, wall: float = 30.0) -> None:
-    loop = asyncio.get_running_loop()
-    end = loop.time() + wall
-    while not condition():
-        if loop.time() > end:
-            raise AssertionError(f"timed out waiting for {what}")
-        await asyncio.sleep(0.01)
-
-
+_wait = wait_until
 _read_back = read_back_mission
 
 
