@@ -76,3 +76,17 @@ def test_recording_the_timeline_is_timed_apart_from_compute():
     summary = c.phases.summary()["starting"]
     assert summary["record_ms"] == pytest.approx(sample.record * 1e3)
     assert summary["compute_ms"] == pytest.approx(sample.compute * 1e3)
+
+
+def test_compute_is_the_threads_cpu_not_time_spent_off_the_core():
+    """A loaded machine takes the core away mid-decision (a sleep here):
+    that counts in the phase's wall time, not in its compute."""
+    clock = controller_module.PhaseClock()
+    with clock.phase("starting") as sample:
+        with clock.computing(sample):
+            time.sleep(0.05)                      # off the core
+            t0 = time.thread_time()
+            while time.thread_time() - t0 < 0.01:  # on it
+                pass
+    assert sample.wall >= 0.06
+    assert 0.01 <= sample.compute < 0.03

@@ -97,7 +97,8 @@ class MissionController:
         self.state = RunState(
             {a.name: Aircraft(a, planned_altitude=mission.cruise_altitude) for a in mission.aircraft},
             {t.name: Task(t) for t in mission.tasks}, timeline)
-        self.phases = PhaseClock(recorded=lambda: timeline.recording)
+        self.phases = PhaseClock(recorded=lambda: timeline.recording,
+                                 recorded_cpu=lambda: timeline.recording_cpu)
         # TCAS on the wire (planner.runtime.avoidance); None when turned off
         self.avoidance = Avoidance(mission.tcas, hub, clock, timeline, self.telemetry,
                                    self.state.aircraft.values, self._here) if self.options.tcas else None
@@ -1081,8 +1082,8 @@ class MissionController:
         thread it shared the GIL and held the loop up to a second at 30
         aircraft): for a large fleet it takes seconds, which must not stop
         the event loop reading telemetry and running TCAS meanwhile. The
-        phase's compute counts that process's CPU time, not the wall time
-        the loop was free meanwhile."""
+        phase's compute counts that process's CPU time, not what the loop's
+        thread did for others meanwhile."""
         m = self.mission
         busy = [a for a in self.state.aircraft.values()
                 if a.status is AircraftStatus.WORKING and a.task is not None]
@@ -1093,7 +1094,7 @@ class MissionController:
         found = await self.search.call(plan_fleet, vehicles, works, Objective(m.objective.value),
                                        m.priority_weight)
         plan = found.value
-        sample.compute += found.cpu - found.waited
+        sample.compute += found.cpu - found.waited_cpu   # the child's CPU, not the loop's other work
         self._changed_while_planning |= self.state.version != version
         routes = {name: route for name, route in plan.routes.items() if route}
         self.timeline.add(now, "plan", "planner",

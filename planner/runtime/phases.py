@@ -2,9 +2,13 @@
 updating): the time the planner spent computing, and the wall time each phase
 took including its MAVLink exchanges (flight time excluded).
 
-Compute is deciding and building missions. Recording what was decided (the
-timeline's terminal line and journal frames, I/O that the initialisation
-phase always did outside its compute) is kept apart, as `record_ms`."""
+Compute is deciding and building missions: the CPU time of the planner's
+thread in those spans (time.thread_time), which time spent waiting for the
+core on a busy machine does not inflate (the bench's machine, at load 2,
+read 0.9 to 1.4 ms of wall clock for the same 0.7 ms of CPU). Recording
+what was decided (the timeline's terminal line and journal frames, I/O that
+the initialisation phase always did outside its compute) is kept apart, as
+`record_ms` (its wall time); its CPU is not counted as compute."""
 from __future__ import annotations
 
 import statistics
@@ -19,7 +23,7 @@ PAPER_MS = {"initialisation": 120, "starting": 326, "executing": 97, "updating":
 
 @dataclass
 class PhaseSample:
-    compute: float = 0.0   # seconds of planner computation
+    compute: float = 0.0   # CPU seconds of planner computation
     wall: float = 0.0      # seconds from the phase's start to its last exchange done
     record: float = 0.0    # seconds of recording events within the compute spans
 
@@ -27,8 +31,10 @@ class PhaseSample:
 @dataclass
 class PhaseClock:
     samples: dict[str, list[PhaseSample]] = field(default_factory=lambda: {p: [] for p in PHASES})
-    # cumulative seconds spent recording (Timeline.recording), read around compute spans
+    # cumulative wall and CPU seconds spent recording (Timeline.recording,
+    # recording_cpu), read around compute spans
     recorded: Callable[[], float] = lambda: 0.0
+    recorded_cpu: Callable[[], float] = lambda: 0.0
 
     @contextmanager
     def phase(self, name: str) -> Iterator[PhaseSample]:
@@ -42,13 +48,12 @@ class PhaseClock:
 
     @contextmanager
     def computing(self, sample: PhaseSample) -> Iterator[None]:
-        t0, r0 = time.perf_counter(), self.recorded()
+        c0, r0, rc0 = time.thread_time(), self.recorded(), self.recorded_cpu()
         try:
             yield
         finally:
-            record = self.recorded() - r0
-            sample.compute += time.perf_counter() - t0 - record
-            sample.record += record
+            sample.compute += time.thread_time() - c0 - (self.recorded_cpu() - rc0)
+            sample.record += self.recorded() - r0
 
     def summary(self) -> dict[str, dict[str, float]]:
         out = {}

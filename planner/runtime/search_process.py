@@ -42,6 +42,7 @@ class SearchResult:
     value: Any
     cpu: float       # CPU seconds the child spent on the call
     waited: float    # wall seconds the caller's loop was free while it ran
+    waited_cpu: float = 0.0   # CPU seconds the caller's thread spent on other work meanwhile
 
 
 class SearchProcess:
@@ -77,12 +78,12 @@ class SearchProcess:
             assert proc is not None and proc.stdin is not None and proc.stdout is not None
             blob = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
             try:
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.thread_time()
                 proc.stdin.write(_LENGTH.pack(len(blob)) + blob)
                 await proc.stdin.drain()
                 size, = _LENGTH.unpack(await proc.stdout.readexactly(_LENGTH.size))
                 answer = await proc.stdout.readexactly(size)
-                waited = time.perf_counter() - t0
+                waited, waited_cpu = time.perf_counter() - t0, time.thread_time() - c0
             except (asyncio.IncompleteReadError, ConnectionError) as exc:
                 await self._kill()
                 raise SearchProcessError(f"the route search process exited ({proc.returncode}) "
@@ -93,7 +94,7 @@ class SearchProcess:
             status, value, cpu = pickle.loads(answer)
             if status != "ok":
                 raise value
-            return SearchResult(value, cpu, waited)
+            return SearchResult(value, cpu, waited, waited_cpu)
 
     async def _kill(self) -> None:
         proc, self._proc = self._proc, None
