@@ -122,6 +122,11 @@ class Avoidance:
         if msg.get_type() == "GLOBAL_POSITION_INT":
             self._positions[v.sysid] = msg
 
+    def ordered_altitude(self, sysid: int) -> float | None:
+        """The altitude the aircraft's advisory last sent it to, if one is in force."""
+        order = self._orders.get(sysid)
+        return order.target if order is not None else None
+
     def mission_changed(self, sysid: int) -> None:
         """A new mission brings its own altitudes: the next cycle re-asserts
         any advisory still in force."""

@@ -30,13 +30,17 @@ from ..routing import Objective, Vehicle, Work, one_task_feasible, plan_fleet, r
 from .avoidance import ADVISORY_RATES, AdvisoryRecord, Avoidance
 from .crashes import describe, watch
 from .landing import FieldTower
-from .lost_link import deconflicted_altitude, passes_near
+from .lost_link import deconflicted_altitude, lost_band, passes_near
 from .missions import TAKEOFF_ALTITUDE, MissionBuilder, PlannedMission
 from .phases import PhaseClock, PhaseSample
 from .search_process import SearchProcess
 from .state import Aircraft, RunState, Task
 from .timeline import Timeline
 
+# mission items whose z is an altitude the aircraft flies to
+ALTITUDE_COMMANDS = frozenset({MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_TAKEOFF, MAV.MAV_CMD_NAV_LOITER_UNLIM,
+                               MAV.MAV_CMD_NAV_LOITER_TIME, MAV.MAV_CMD_NAV_LOITER_TURNS,
+                               MAV.MAV_CMD_NAV_LOITER_TO_ALT})
 CONTROL_PERIOD = 0.2      # mission seconds between control cycles
 LAUNCH_ATTEMPTS = 4       # standby uploads + launch commands before an aircraft is counted out
 LAUNCH_RETRY_WAIT = 3.0   # mission seconds between two launch attempts
@@ -114,6 +118,8 @@ class MissionController:
         # where a departing aircraft was still to fly when it died (a lost
         # link: it may fly on unseen, its mission's way to its standby point)
         self._departure_at_death: dict[str, tuple[Airspace, ...]] = {}
+        # the aircraft whose airspace others' tasks keep clear of (_holders), at the last look
+        self._holders: frozenset[str] = frozenset()
         self._t_end = math.inf             # mission time the run gives up at (set by run)
         self._replan_needed = False
         self._death_pending: list[str] = []
@@ -489,10 +495,11 @@ class MissionController:
             if self._lost_in_flight(now, b):
                 assert b.death is not None
                 reach = b.spec.cruise_speed * self.mission.heartbeat_timeout + self.mission.tcas.dmod
-                last = Airspace((b.death[:2],), b.death[2], b.death[2], reach)
+                last = Airspace((b.death[:2],), *self._lost_altitudes(b), reach)
                 out[b.name] = Traffic(b.name, (last, *self._departure_at_death.get(b.name, ())), True)
-            elif not v.has_position:
-                continue
+            elif not v.has_position or (b.status is AircraftStatus.DEAD
+                                        and link_lost(now, v, self.mission.heartbeat_timeout)):
+                continue      # unheard, and down by now (past its flight time), or never seen
             elif self._departing_now(b):
                 out[b.name] = Traffic(b.name, self._departure(b), True)
             elif v.airborne:
@@ -620,6 +627,15 @@ class MissionController:
             self._watch_endurance(now)
             self._watch_standby(now)
             self.tower.cycle(now)
+            holders = self._airspace_holders(now)
+            if holders != self._holders:
+                for name in sorted(self._holders - holders):
+                    b = self.state.aircraft[name]
+                    if now >= b.aloft_until and link_lost(now, self.vehicle(b), self.mission.heartbeat_timeout):
+                        self.timeline.add(now, "airspace", name, f"unheard for {now - self.vehicle(b).seen:.0f} s, "
+                                          f"longer than its battery could keep it up: counted on the ground")
+                self._holders = holders
+                await self._until(self._keep_tasks_clear(now), t_end)
             if self._death_pending:
                 await self._until(self._replan(now), t_end)
             elif self._ready_to_allocate():
@@ -836,6 +852,9 @@ class MissionController:
         else:
             self._departure_at_death.pop(ac.name, None)
         ac.death = (v.x, v.y, v.alt)
+        ac.death_band = lost_band(v.alt, self._bound_for(ac))
+        ac.aloft_until = v.seen + self._flight_time_left(ac) if reason.startswith("no heartbeat") \
+            else float("inf")
         ac.death_reason = reason
         ac.landing = landing
         self.state.set_aircraft(now, ac, AircraftStatus.DEAD, reason)
@@ -845,6 +864,30 @@ class MissionController:
                                 f"{ac.name} died at lane {task.next_lane + 1} of {len(task.lanes)}")
             self._death_pending.append(ac.name)
         ac.task = None
+
+    def _flight_time_left(self, ac: Aircraft) -> float:
+        """Seconds it can stay in the air, reserve included: the file's
+        endurance times the charge last reported (a full one when none
+        was), or the vehicle's own estimate when smaller."""
+        v = self.vehicle(ac)
+        charge = v.battery_remaining / 100 if v.battery_remaining >= 0 else 1.0
+        left = ac.spec.full_endurance * min(1.0, charge)
+        return min(left, v.battery_time) if v.battery_time > 0 else left
+
+    def _bound_for(self, ac: Aircraft) -> list[float]:
+        """The altitudes `ac` is on its way to: its mission's items from the
+        one it flies to its standby circle (not the landing after it, which
+        it flies only when told), its task's level, an advisory's target."""
+        out = [ac.planned_altitude] if ac.planned_altitude > 0 else []
+        if ac.plan is not None:
+            seq = self.vehicle(ac).mission_seq
+            start = seq if ac.plan.first_seq <= seq <= ac.plan.loiter_seq else ac.plan.first_seq
+            out += [item.z for item in ac.plan.items[start:ac.plan.loiter_seq + 1]
+                    if item.command in ALTITUDE_COMMANDS]
+        ordered = self.avoidance.ordered_altitude(ac.spec.sysid) if self.avoidance is not None else None
+        if ordered is not None:
+            out.append(ordered)
+        return out
 
     def _watch_standby(self, now: float) -> None:
         for ac in self.state.aircraft.values():
@@ -881,7 +924,8 @@ class MissionController:
             track = self.tracks[ac.name]
             if not track or self.now() - track[-1][0] >= 0.5:
                 track.append((self.now(), v.x, v.y, v.alt))
-        elif kind == "MISSION_ITEM_REACHED" and ac.task is not None and ac.plan is not None:
+        elif kind == "MISSION_ITEM_REACHED" and ac.task is not None and ac.plan is not None \
+                and ac.name in self._started_at:    # not while its plan is changing
             with self.phases.phase("executing") as sample, self.phases.computing(sample):
                 self._lane_progress(ac, msg.seq)
         elif kind == "MISSION_CURRENT" and ac.task is not None and ac.plan is not None:
@@ -1199,11 +1243,22 @@ class MissionController:
 
     def _lost_in_flight(self, now: float, b: Aircraft) -> bool:
         """DEAD for a silent link, still unheard, and in the air when last
-        heard: it may still be flying where nobody can see it."""
+        heard: it may still be flying where nobody can see it, until the
+        flight time its battery had left is over (then it is down: its
+        airspace is not held for ever, nor departures behind it)."""
         v = self.vehicle(b)
         return (b.status is AircraftStatus.DEAD and b.death is not None
                 and b.death_reason.startswith("no heartbeat") and v.airborne
-                and link_lost(now, v, self.mission.heartbeat_timeout))
+                and link_lost(now, v, self.mission.heartbeat_timeout) and now < b.aloft_until)
+
+    @staticmethod
+    def _lost_altitudes(b: Aircraft) -> tuple[float, float]:
+        assert b.death is not None
+        return b.death_band if b.death_band is not None else (b.death[2], b.death[2])
+
+    def _bound_text(self, b: Aircraft) -> str:
+        lo, hi = self._lost_altitudes(b)
+        return f", bound for {lo:.0f}-{hi:.0f} m" if hi - lo >= 1.0 else ""
 
     def _coming_down(self, now: float, b: Aircraft) -> bool:
         """DEAD, heard, still in the air, and not being flown back to standby
@@ -1215,15 +1270,18 @@ class MissionController:
                 and not (b.reviving or b.standby_pending)
                 and not link_lost(now, v, self.mission.heartbeat_timeout))
 
-    def _clear_altitude(self, ac: Aircraft, task: Task) -> float:
+    def _clear_altitude(self, ac: Aircraft, task: Task, flying: float | None = None,
+                        quiet: bool = False) -> float:
         """The task's altitude, or one 2 x ALIM (TCAS's alert height) clear of
         the last altitude of every lost-link aircraft, and above every DEAD
         aircraft still coming down, whose task this is or whose position the
         mission passes within the distance it flies in a heartbeat timeout
         (planner.runtime.lost_link). Kept to the end of the task: simpler than
         a second upload, and TCAS sees both once the lost one is heard again
-        (the one coming down is seen all along, and lands unhindered)."""
-        alt = self._task_altitude(task)
+        (the one coming down is seen all along, and lands unhindered).
+        `flying`: the altitude it flies the task at now, kept if still clear
+        (`quiet`: only the answer, nothing on the timeline)."""
+        alt = self._task_altitude(task) if flying is None else flying
         now, t = self.now(), self.mission.tcas
         v = self.vehicle(ac)
         path = [(v.x, v.y)] + [p for lane in task.lanes[task.next_lane:] for p in (lane.start, lane.end)]
@@ -1238,12 +1296,15 @@ class MissionController:
                 and self._coming_down(now, b) and near(b, (self.vehicle(b).x, self.vehicle(b).y))]
         if not lost and not down:
             return alt
-        chosen = deconflicted_altitude(alt, [b.death[2] for b in lost], max(2 * t.alim, t.zthr),
+        chosen = deconflicted_altitude(alt, [self._lost_altitudes(b) for b in lost], max(2 * t.alim, t.zthr),
                                        t.min_altitude, t.max_altitude,
                                        may_descend=isinstance(task.spec, InspectTask),
                                        columns=[w.alt for _, w in down])
-        seen = ", ".join([f"{b.name} (last heard at {b.death[2]:.0f} m, link lost)" for b in lost]
+        seen = ", ".join([f"{b.name} (last heard at {b.death[2]:.0f} m{self._bound_text(b)}, link lost)"
+                          for b in lost]
                          + [f"{b.name} (DEAD, coming down from {w.alt:.0f} m)" for b, w in down])
+        if quiet:
+            return alt if chosen is None else chosen
         if chosen is None:
             self.timeline.add(now, "airspace", ac.name,
                               f"{task.name} at {alt:.0f} m, TCAS only: no altitude within "
@@ -1254,6 +1315,72 @@ class MissionController:
                               f"{task.name} at {chosen:.0f} m, not {alt:.0f} m: clear of {seen}, "
                               f"who may still fly there")
         return chosen
+
+    def _airspace_holders(self, now: float) -> frozenset[str]:
+        """The DEAD aircraft that may still fly where nobody can steer them:
+        unheard (_lost_in_flight) or coming down (_coming_down)."""
+        return frozenset(b.name for b in self.state.aircraft.values()
+                         if b.status is AircraftStatus.DEAD
+                         and (self._lost_in_flight(now, b) or self._coming_down(now, b)))
+
+    async def _keep_tasks_clear(self, now: float) -> None:
+        """Someone began or ceased to hold airspace (_airspace_holders).
+        Those already working where a new one may fly, at an altitude too
+        near those it may be at, fly the rest of their tasks at a clear one,
+        as its replacement does (_clear_altitude): TCAS cannot part them from
+        one it does not hear (soak seed 100197: 6.3 m apart) nor steer one
+        on its failsafe's landing. Those flying higher for one gone (heard
+        again, landed, past its endurance) come back to their task's level."""
+        moves = []
+        for ac in self.state.aircraft.values():
+            if ac.status is not AircraftStatus.WORKING or ac.task is None or ac.plan is None \
+                    or ac.name not in self._started_at:
+                continue    # not flying a task of the planner's yet: its start plans it clear
+            task = self.state.tasks[ac.task]
+            if task.lanes and task.next_lane >= len(task.lanes):
+                continue
+            flying = ac.planned_altitude
+            stays_clear = abs(self._clear_altitude(ac, task, flying, quiet=True) - flying) <= 0.5
+            raised = abs(flying - self._task_altitude(task)) > 0.5
+            if stays_clear and not (raised and abs(self._clear_altitude(ac, task, quiet=True) - flying) > 0.5):
+                continue
+            plan = self._plan_task(ac, task)
+            why = "clear of those that may fly there unseen or unsteered" if not stays_clear else \
+                "nothing in its way at its task's level now"
+            moves.append((ac, task, plan, why))
+        if moves:
+            await asyncio.gather(*(self._move(ac, task, plan, why) for ac, task, plan, why in moves))
+
+    async def _move(self, ac: Aircraft, task: Task, plan: PlannedMission, why: str) -> None:
+        """Fly the rest of `task` by `plan` instead. A failed upload or start
+        leaves the aircraft on its task as it was (the vehicle keeps its
+        previous mission): said, and left to TCAS."""
+        assert ac.profile is not None
+        was = ac.planned_altitude
+        self.timeline.add(self.now(), "airspace", ac.name, f"{task.name} from lane {task.next_lane + 1} "
+                          f"at {plan.altitude:.0f} m, not {was:.0f} m: {why}")
+        started = self._started_at.pop(ac.name, None)   # no progress counted while its mission changes
+        self._last_current.pop(ac.name, None)
+        result = await self.upload(ac, plan)
+        failure = None if result.ok else f"mission upload: {result.detail}"
+        if ac.task != task.name or ac.status is not AircraftStatus.WORKING:
+            # it died or finished the task meanwhile: if it holds the new
+            # mission, it goes on from its standby circle, not a lane again
+            if failure is None:
+                ac.plan = plan
+                if ac.status is AircraftStatus.ALIVE and ac.task is None:
+                    await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.loiter_seq))
+            return
+        if failure is None:
+            ac.plan, ac.planned_altitude = plan, plan.altitude
+            if self.avoidance is not None:
+                self.avoidance.mission_changed(ac.spec.sysid)
+            failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+            self._started_at[ac.name] = self.now()
+        elif started is not None:
+            self._started_at[ac.name] = started
+        if failure is not None:
+            self.timeline.add(self.now(), "error", ac.name, f"could not move {task.name} clear: {failure}")
 
     def _plan_task(self, ac: Aircraft, task: Task) -> PlannedMission:
         assert ac.profile is not None

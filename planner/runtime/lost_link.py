@@ -21,15 +21,28 @@ import math
 from collections.abc import Iterable, Sequence
 
 Point = tuple[float, float]
+Band = tuple[float, float]     # (lowest, highest) altitude, m
 
 
-def deconflicted_altitude(altitude: float, reserved: Iterable[float], separation: float,
+def lost_band(last: float, bound_for: Iterable[float]) -> Band:
+    """The altitudes a silent aircraft may be at: from the last it reported
+    to every one it was on its way to (its mission's remaining items, its
+    task's level, an advisory's target). Its last altitude alone is not
+    enough: the soak's seed 100197 lost one at 55 m climbing to 80 m, and
+    the aircraft that took its task over, sent 2 x ALIM above 55 m, met it
+    at 85 m."""
+    zs = [last, *(z for z in bound_for if math.isfinite(z))]
+    return min(zs), max(zs)
+
+
+def deconflicted_altitude(altitude: float, reserved: Iterable[float | Band], separation: float,
                           floor: float, ceiling: float, may_descend: bool,
                           columns: Iterable[float] = ()) -> float | None:
     """The altitude to fly a task planned at `altitude`, at least
-    `separation` from every reserved altitude and `separation` above the
-    top of every column (an aircraft coming down from there to the
-    ground), within [floor, ceiling].
+    `separation` from every reserved altitude or band (lo, hi: a lost
+    aircraft anywhere between its last altitude and those it was sent to)
+    and `separation` above the top of every column (an aircraft coming
+    down from there to the ground), within [floor, ceiling].
 
     `altitude` itself when it is clear; else the lowest clear one above it
     (a survey flown higher keeps its lanes and only widens each lane's
@@ -37,21 +50,23 @@ def deconflicted_altitude(altitude: float, reserved: Iterable[float], separation
     survey: a lower footprint would leave gaps between lanes spaced for
     this altitude), the highest clear one below it. None when nothing in
     the band is clear."""
-    held = sorted(reserved)
+    held = sorted(r if isinstance(r, tuple) else (r, r) for r in reserved)
     tops = sorted(columns)
     eps = 1e-6
 
     def clear(z: float) -> bool:
-        return (floor - eps <= z <= ceiling + eps and all(abs(z - r) >= separation - eps for r in held)
+        return (floor - eps <= z <= ceiling + eps
+                and all(z <= lo - separation + eps or z >= hi + separation - eps for lo, hi in held)
                 and all(z >= c + separation - eps for c in tops))
 
     if clear(altitude):
         return altitude
-    up = sorted(z for z in (r + separation for r in held + tops) if z > altitude and clear(z))
+    up = sorted(z for z in [hi + separation for _, hi in held] + [c + separation for c in tops]
+                if z > altitude and clear(z))
     if up:
         return up[0]
     if may_descend:
-        down = sorted((z for z in (r - separation for r in held) if z < altitude and clear(z)),
+        down = sorted((z for z in (lo - separation for lo, _ in held) if z < altitude and clear(z)),
                       reverse=True)
         if down:
             return down[0]

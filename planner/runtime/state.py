@@ -21,6 +21,11 @@ class Aircraft:
     planned_altitude: float = 0.0
     launched: bool = False
     death: tuple[float, float, float] | None = None   # where it died (x, y, alt)
+    # the altitudes it may be at when it died unheard (lost_link.lost_band)
+    death_band: tuple[float, float] | None = None
+    # mission time by which an unheard one must be down: the flight time its
+    # battery had left when last heard (inf: not lost in flight)
+    aloft_until: float = float("inf")
     death_reason: str = ""
     revive_requested: bool = False   # the operator cleared its failure
     reviving: bool = False           # its standby mission is being sent
