@@ -10,6 +10,7 @@ and level over all of it.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Sequence
@@ -240,7 +241,20 @@ def alternate_order(count: int, skip: int) -> list[int]:
     exactly. Such an order exists exactly when count >= 2·skip; with fewer
     lanes the one with the largest smallest gap is given (some turns then
     need a loop).
+
+    The same count and skip always give the same order: found once (for 9
+    lanes, up to 2^9 x 81 steps of search), then remembered.
     """
+    return list(_alternate_order(count, skip))
+
+
+@functools.lru_cache(maxsize=512)
+def _alternate_order(count: int, skip: int) -> tuple[int, ...]:
+    return tuple(_find_alternate_order(count, skip))
+
+
+def _find_alternate_order(count: int, skip: int) -> list[int]:
+    """The search behind alternate_order."""
     if count <= 0:
         return []
     if skip <= 1 or count == 1:

@@ -3,6 +3,7 @@ from WGS84 degrees. Equirectangular: exact enough over the few kilometres a
 mission spans (error well under a metre at 5 km)."""
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -18,8 +19,13 @@ class GeoOrigin:
     def to_global(self, x: float, y: float) -> tuple[float, float]:
         """Local metres -> (lat, lon) degrees."""
         lat = self.lat + math.degrees(y / EARTH_RADIUS)
-        lon = self.lon + math.degrees(x / (EARTH_RADIUS * math.cos(math.radians(self.lat))))
+        lon = self.lon + math.degrees(x / self._east_radius)
         return lat, lon
+
+    @functools.cached_property
+    def _east_radius(self) -> float:
+        """Metres per radian of longitude at the origin's latitude."""
+        return EARTH_RADIUS * math.cos(math.radians(self.lat))
 
     def to_local(self, lat: float, lon: float) -> tuple[float, float]:
         """(lat, lon) degrees -> local metres (x east, y north)."""

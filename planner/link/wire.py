@@ -53,12 +53,19 @@ class MissionItem:
 
     @classmethod
     def from_message(cls, msg: mavlink.MAVLink_message) -> "MissionItem":
-        # the frozen dataclass's __init__ sets each field through
-        # object.__setattr__: a third of a download step's bookkeeping
+        return cls.quick(msg.command, msg.frame, msg.param1, msg.param2, msg.param3, msg.param4,
+                         msg.x, msg.y, msg.z, msg.autocontinue)
+
+    @classmethod
+    def quick(cls, command: int, frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+              param1: float = 0.0, param2: float = 0.0, param3: float = 0.0, param4: float = 0.0,
+              x: int = 0, y: int = 0, z: float = 0.0, autocontinue: int = 1) -> "MissionItem":
+        """MissionItem(...) without the frozen dataclass's __init__, which
+        sets each field through object.__setattr__ (a third of a download
+        step's bookkeeping; half of building a survey's items)."""
         item = object.__new__(cls)
-        item.__dict__.update(command=msg.command, frame=msg.frame, param1=msg.param1,
-                             param2=msg.param2, param3=msg.param3, param4=msg.param4,
-                             x=msg.x, y=msg.y, z=msg.z, autocontinue=msg.autocontinue)
+        item.__dict__.update(command=command, frame=frame, param1=param1, param2=param2, param3=param3,
+                             param4=param4, x=x, y=y, z=z, autocontinue=autocontinue)
         return item
 
 

@@ -38,7 +38,7 @@ class MissionBuilder:
 
     def _at(self, command: int, x: float, y: float, alt: float, **params: float) -> MissionItem:
         lat, lon = self.origin.to_int(x, y)
-        return MissionItem(command=command, x=lat, y=lon, z=alt, **params)
+        return MissionItem.quick(command, x=lat, y=lon, z=alt, **params)
 
     def home_item(self) -> MissionItem:
         if self._home is None:
