@@ -1273,14 +1273,13 @@ class MissionController:
     def _clear_altitude(self, ac: Aircraft, task: Task, flying: float | None = None,
                         quiet: bool = False) -> float:
         """The task's altitude, or one 2 x ALIM (TCAS's alert height) clear of
-        the last altitude of every lost-link aircraft, and above every DEAD
-        aircraft still coming down, whose task this is or whose position the
-        mission passes within the distance it flies in a heartbeat timeout
-        (planner.runtime.lost_link). Kept to the end of the task: simpler than
-        a second upload, and TCAS sees both once the lost one is heard again
-        (the one coming down is seen all along, and lands unhindered).
-        `flying`: the altitude it flies the task at now, kept if still clear
-        (`quiet`: only the answer, nothing on the timeline)."""
+        the altitudes every lost-link aircraft may be at (lost_band), and
+        above every DEAD aircraft still coming down, whose task this is or
+        whose position the mission passes within the distance it flies in a
+        heartbeat timeout (planner.runtime.lost_link). Kept until one of them
+        is gone (_keep_tasks_clear). `flying`: the altitude it flies the task
+        at now, kept if still clear (`quiet`: only the answer, nothing on the
+        timeline)."""
         alt = self._task_altitude(task) if flying is None else flying
         now, t = self.now(), self.mission.tcas
         v = self.vehicle(ac)

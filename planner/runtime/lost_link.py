@@ -4,10 +4,12 @@ An aircraft declared DEAD because its link went silent may still be flying:
 ArduCopter (FS_GCS_ENABLE), ArduPlane (FS_GCS_ENABL) and PX4 (NAV_DLL_ACT)
 all ship with the GCS failsafe off, so it flies on with its mission; with
 the failsafe on it returns home at about its altitude. TCAS cannot steer
-what it cannot hear, so whoever takes its task over, or is sent through
-where it was last seen, flies at an altitude clear of the one it last
-reported, until it is heard again (the soak, seed 100071: a replacement on
-the same lanes at the same altitude met it 6 m apart as its link came back).
+what it cannot hear, so whoever takes its task over, is sent through
+where it was last seen, or is already working there, flies at an altitude
+clear of every one it may be at (from the one it last reported to those its
+mission was taking it to), until it is heard again or its battery must be
+flat (the soak, seed 100071: a replacement on the same lanes at the same
+altitude met it 6 m apart as its link came back).
 
 An aircraft DEAD but heard and still in the air (its battery failsafe's
 landing, or a landing the planner ordered) is coming down from where it is:
