@@ -184,7 +184,8 @@ def test_blue_resumes_at_the_first_lane_red_had_not_finished_as_seen_on_the_wire
     _, _, _, _, out = paper_run
     missions = _missions_and_progress(out / "paper.tlog")
     red_survey = missions[1][-1]     # red's last mission: its survey, then it died
-    blue_survey = missions[3][-1]    # blue's takeover mission
+    blue_survey = missions[3][1]     # blue's takeover mission (after its standby one; a later
+                                     # one flies the rest at the task's level once red is down)
     items = red_survey["items"]
     loiter = min(s for s, it in items.items() if it.command == 17)   # NAV_LOITER_UNLIM
     lane_ends = [s for s in range(2, loiter, 2)]
@@ -284,3 +285,29 @@ def test_tcas_keeps_its_period_while_the_planner_allocates_and_uploads(paper_run
     # reports and the ADS-B relay (what they did with it: test_tcas_encounters)
     assert tcas["commands"] >= 4 and tcas["accepted"] == tcas["commands"] and tcas["failed"] == 0
     assert tcas["collision_sent"] >= 2 and tcas["adsb_sent"] > 100
+
+
+def test_blue_flies_over_red_coming_down_then_back_at_the_tasks_level_once_red_has_landed(paper_run):
+    """Red's battery failsafe brings it down under its task: blue takes the
+    task over 2 x ALIM above it, and, once red is on the ground, flies the
+    rest at the file's 80 m (the wire's missions, and blue's reported
+    altitude on its last lane)."""
+    mission, _, _, summary, out = paper_run
+    missions = _missions_and_progress(out / "paper.tlog")
+
+    def lane_altitudes(m: dict) -> list[float]:
+        loiter = min(s for s, it in m["items"].items() if it.command == 17)   # NAV_LOITER_UNLIM
+        return [it.z for s, it in sorted(m["items"].items()) if 0 < s < loiter]
+
+    levels = [lane_altitudes(m) for m in missions[3][1:]]
+    assert len(levels) == 2, levels                   # the takeover, then the way back down
+    assert min(levels[0]) >= 80.0 + 2 * mission.tcas.alim - 1.0
+    assert levels[1] and set(levels[1]) == {80.0}
+    texts = [e["text"] for e in summary["timeline"] if e["subject"] == "blue" and e["kind"] == "airspace"]
+    assert any("nothing in its way" in t for t in texts), texts
+    done = [e["time"] for e in summary["timeline"] if e["subject"] == "S1-S2" and "-> DONE" in e["text"]]
+    assert done
+    end = summary["unix_start"] + done[0]
+    origin = GeoOrigin(mission.home.lat, mission.home.lon, mission.home.alt)
+    last_lane = [alt for t, _, _, alt, _ in _tlog_tracks(out / "paper.tlog", origin)[3] if end - 20 <= t <= end]
+    assert last_lane and abs(sum(last_lane) / len(last_lane) - 80.0) < 5.0, last_lane[-5:]
