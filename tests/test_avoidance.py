@@ -229,6 +229,35 @@ def test_an_ended_advisory_stops_its_resends_and_its_aircraft_is_seen_back_in_au
     asyncio.run(scenario())
 
 
+def test_a_new_advisory_stops_the_resends_of_the_last_ones_way_back():
+    """The soak, seed 100047 (16 % lossy link): a copter's way back to its
+    mission (SET_MODE AUTO) went unanswered and was still being resent when
+    a new advisory sent it up (DO_REPOSITION, accepted); the resend landed
+    after it, the copter went back to AUTO and descended against its climb,
+    the pair reversed and the two crossed, 4.4 m apart. Now a new advisory
+    stops the way back's resends."""
+    copter = _aircraft(1, AircraftType.MULTIROTOR, ARDUCOPTER, status=AircraftStatus.WORKING)
+    plane = _aircraft(2, AircraftType.FIXED_WING, ARDUPLANE, status=AircraftStatus.WORKING)
+    hub = _AcceptingHub(unanswered=frozenset({mav.MAV_CMD_DO_SET_MODE}))
+    rig = _Rig([copter, plane], hub)
+
+    async def scenario():
+        now = await rig.fly(0.0, 4, lambda k: [(1, -30.0 + 5 * k, 40.0, 10.0), (2, 30.0 - 5 * k, 40.3, -10.0)])
+        assert 1 in rig.avoid.tcas.manoeuvres
+        # apart and opening: the advisory ends, the copter's way back goes unanswered
+        now = await rig.fly(now, 8, lambda k: [(1, -300.0 - 10 * k, 40.0, -10.0),
+                                               (2, 300.0 + 10 * k, 40.0, 10.0)])
+        back = [t for t in hub.pending if t.target_system == 1 and not t.done]
+        assert back, "the way back must still be waiting for its ACK"
+        # converging again: a new advisory for the copter
+        now = await rig.fly(now, 4, lambda k: [(1, -30.0 + 5 * k, 40.0, 10.0), (2, 30.0 - 5 * k, 40.3, -10.0)])
+        assert 1 in rig.avoid.tcas.manoeuvres
+        assert all(t.done and t.outcome.result.name == "CANCELLED" for t in back)   # no more resends
+        assert not [e for e in rig.timeline.events if e.kind == "error"]
+
+    asyncio.run(scenario())
+
+
 def test_one_in_its_takeoff_climb_is_taken_to_climb_to_the_planners_takeoff_altitude():
     """A plane whose standby point is at 30 m still climbs to its NAV_TAKEOFF's
     40 m first (and ArduPlane ignores advisories until then): the one over

@@ -110,6 +110,8 @@ class Avoidance:
         self.stats = AvoidanceStats()
         self._orders: dict[int, _Order] = {}
         self._resumes: dict[int, _Resume] = {}
+        # the way back to the mission last sent per aircraft, until a new advisory supersedes it
+        self._returns: dict[int, list[CommandTransaction]] = {}
         self._positions: dict[int, object] = {}            # last GLOBAL_POSITION_INT per sysid
         self._collision_at: dict[tuple[int, int], float] = {}
         self._next_relay = 0.0
@@ -229,6 +231,9 @@ class Avoidance:
                 continue
             failures = order.failures if order is not None and not changed else 0
             self._supersede(order)
+            # a way back still being resent would undo this advisory when it lands (the soak,
+            # seed 100047: a copter's AUTO, retried on a lossy link, came after its CLIMB)
+            self._cancel(self._returns.pop(sysid, ()))
             self._resumes.pop(sysid, None)
             txns = ac.profile.change_altitude(sysid, ra.target_altitude, self.here(v))
             self._orders[sysid] = _Order(ra.target_altitude, v.mission_seq, failures=failures, txns=txns)
@@ -249,15 +254,20 @@ class Avoidance:
                 txns = ac.profile.resume_altitude(sysid, ac.planned_altitude,
                                                   self.here(self.telemetry.get(sysid)))
                 self._resumes[sysid] = _Resume(now)
+            self._returns[sysid] = txns
             self._spawn(self._send(ac, txns, None))
 
-    @staticmethod
-    def _supersede(order: _Order | None) -> None:
+    @classmethod
+    def _supersede(cls, order: _Order | None) -> None:
         """Stop resending an order's commands that have not been answered:
         a resend arriving after the way back to the mission would undo it
         (the soak saw a copter's DO_REPOSITION, resent on a lossy link after
         its advisory had ended, leave it hovering in GUIDED for good)."""
-        for txn in order.txns if order is not None else ():
+        cls._cancel(order.txns if order is not None else ())
+
+    @staticmethod
+    def _cancel(txns) -> None:
+        for txn in txns:
             if not txn.done:
                 txn.outcome = CommandOutcome(txn.command, CommandResult.CANCELLED, txn.attempts)
 
@@ -283,8 +293,9 @@ class Avoidance:
                 r.tries += 1
                 self.timeline.add(now, "tcas", ac.name, f"still in {ac.profile.mode_name(v.custom_mode)} "
                                                         f"after its advisory: back to the mission again")
-                self._spawn(self._send(ac, ac.profile.resume_altitude(sysid, ac.planned_altitude,
-                                                                      self.here(v)), None))
+                txns = ac.profile.resume_altitude(sysid, ac.planned_altitude, self.here(v))
+                self._returns[sysid] = txns
+                self._spawn(self._send(ac, txns, None))
 
     @staticmethod
     def steerable(ac: Aircraft, v: VehicleState) -> bool:
@@ -315,9 +326,9 @@ class Avoidance:
             txn.ack_timeout = self.settings.period
             self.stats.commands += 1
             outcome = await self.hub.run(txn)
-            if outcome.result is CommandResult.CANCELLED and order is not None \
-                    and self._orders.get(ac.spec.sysid) is not order:
-                return      # superseded by a newer order or by the advisory's end
+            if outcome.result is CommandResult.CANCELLED and (
+                    order is None or self._orders.get(ac.spec.sysid) is not order):
+                return      # superseded: by a newer order, the advisory's end, or a new advisory
             if not outcome.ok:
                 self.stats.failed += 1
                 if order is not None:
