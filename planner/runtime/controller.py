@@ -41,6 +41,9 @@ from .timeline import Timeline
 ALTITUDE_COMMANDS = frozenset({MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_TAKEOFF, MAV.MAV_CMD_NAV_LOITER_UNLIM,
                                MAV.MAV_CMD_NAV_LOITER_TIME, MAV.MAV_CMD_NAV_LOITER_TURNS,
                                MAV.MAV_CMD_NAV_LOITER_TO_ALT})
+START_SETTLE = 1.0        # mission s after a start before MISSION_CURRENT counts as its answer
+START_CHECK = 6.0         # mission s a started aircraft may still report its standby circle
+START_TRIES = 3           # times a start is sent again when the vehicle stays on its circle
 CONTROL_PERIOD = 0.2      # mission seconds between control cycles
 LAUNCH_ATTEMPTS = 4       # standby uploads + launch commands before an aircraft is counted out
 LAUNCH_RETRY_WAIT = 3.0   # mission seconds between two launch attempts
@@ -83,6 +86,16 @@ class UploadRecord:
     detail: str
     item: int | None     # the item a failure happened at
     crc: int             # mission_crc of what was sent (home excluded where the vehicle sets it)
+
+
+@dataclass
+class _StartCheck:
+    """A task start to be seen flown: `parked` once the vehicle reported its
+    standby circle after it (START_SETTLE s, for reports already on the way)."""
+
+    at: float
+    tries: int = 0
+    parked: bool = False
 
 
 class MissionController:
@@ -131,6 +144,7 @@ class MissionController:
         # aircraft -> mission time by which its accepted launch must be seen circling
         self._standby_due: dict[str, float] = {}
         self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
+        self._start_checks: dict[str, _StartCheck] = {}   # task starts not yet seen flown
         self.finished_reason = ""
         self._crash: tuple[str, BaseException] | None = None   # the first background task that raised
         self.tower = FieldTower(self, self._spawn)
@@ -626,6 +640,7 @@ class MissionController:
             last = now
             self._watch_endurance(now)
             self._watch_standby(now)
+            self._watch_starts(now)
             self.tower.cycle(now)
             holders = self._airspace_holders(now)
             if holders != self._holders:
@@ -889,6 +904,36 @@ class MissionController:
             out.append(ordered)
         return out
 
+    def _task_started(self, ac: Aircraft, now: float) -> None:
+        self._started_at[ac.name] = now
+        self._start_checks[ac.name] = _StartCheck(now)
+
+    def _watch_starts(self, now: float) -> None:
+        """A task's start commands were acknowledged, yet the vehicle still
+        reports its standby circle (MISSION_CURRENT) START_CHECK s later: the
+        start is sent again, up to START_TRIES times. A vehicle that acked
+        its start and stayed on its loiter held a task for 650 s (the soak,
+        seed 100013: a copter on a 28 % lossy link, duplicating and
+        reordering link); whatever the cause, what it flies is checked."""
+        for name, check in list(self._start_checks.items()):
+            ac = self.state.aircraft[name]
+            if ac.status is not AircraftStatus.WORKING or ac.task is None or ac.plan is None \
+                    or ac.profile is None or self._started_at.get(name) is None:
+                del self._start_checks[name]
+                continue
+            if not check.parked or now - check.at < START_CHECK or self.in_resolution(ac.spec.sysid):
+                continue    # (AUTO again would end the advisory in force)
+            task = self.state.tasks[ac.task]
+            if check.tries >= START_TRIES:
+                del self._start_checks[name]
+                self.timeline.add(now, "error", name, f"{task.name}: still on its standby circle after "
+                                  f"{check.tries + 1} starts; left to the operator")
+                continue
+            check.at, check.tries, check.parked = now, check.tries + 1, False
+            self.timeline.add(now, "start", name, f"{task.name}: still on its standby circle "
+                              f"{START_CHECK:.0f} s after its start: started again")
+            self._spawn(self._send_all_and_log(ac, ac.profile.start_mission(ac.spec.sysid, ac.plan.first_seq)))
+
     def _watch_standby(self, now: float) -> None:
         for ac in self.state.aircraft.values():
             if not ac.launched or ac.plan is None:
@@ -929,6 +974,12 @@ class MissionController:
             with self.phases.phase("executing") as sample, self.phases.computing(sample):
                 self._lane_progress(ac, msg.seq)
         elif kind == "MISSION_CURRENT" and ac.task is not None and ac.plan is not None:
+            check = self._start_checks.get(ac.name)
+            if check is not None and self.now() - check.at >= START_SETTLE:
+                if msg.seq == ac.plan.loiter_seq:
+                    check.parked = True
+                else:
+                    del self._start_checks[ac.name]     # off its standby circle: started
             self._progress_from_current(ac, msg)
         elif kind == "STATUSTEXT":
             # Warnings and worse go in the timeline; chatter stays in the tlog.
@@ -1375,7 +1426,7 @@ class MissionController:
             if self.avoidance is not None:
                 self.avoidance.mission_changed(ac.spec.sysid)
             failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
-            self._started_at[ac.name] = self.now()
+            self._task_started(ac, self.now())
         elif started is not None:
             self._started_at[ac.name] = started
         if failure is not None:
@@ -1403,7 +1454,7 @@ class MissionController:
             failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
         now = self.now()
         if failure is None:
-            self._started_at[ac.name] = now
+            self._task_started(ac, now)
         else:
             self._started_at.pop(ac.name, None)
         if failure is not None:
