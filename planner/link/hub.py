@@ -33,6 +33,8 @@ HEARTBEAT_PERIOD = 1.0
 # mission-time timeout of 1 s is only 50 ms, less than a loaded machine can
 # promise. At 1x every protocol timeout is far longer than this.
 MIN_RESEND_WALL = 0.15
+# A transaction may set its own (`min_resend_wall`): TCAS's advisory
+# commands do (planner.runtime.avoidance).
 # Mission s a vehicle's route must have been silent before another address
 # may take its sysid over (three missed heartbeats); until then the other
 # sender's frames are ignored (Hub._learn_route).
@@ -463,7 +465,8 @@ class Hub:
                 continue
             now, wall = self.clock.now(), time.monotonic()
             for txn, _ in list(self._active):
-                if not txn.done and wall - self._last_sent.get(id(txn), 0.0) >= MIN_RESEND_WALL:
+                floor = getattr(txn, "min_resend_wall", MIN_RESEND_WALL)
+                if not txn.done and wall - self._last_sent.get(id(txn), 0.0) >= floor:
                     out = txn.tick(now)
                     if out:
                         self._last_sent[id(txn)] = wall

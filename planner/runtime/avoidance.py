@@ -70,6 +70,16 @@ class _Order:
     txns: list[CommandTransaction] = field(default_factory=list)
 
 
+# Wall seconds an advisory's command waits before a resend, at least: its
+# own ack timeout is one TCAS period of mission time, and the hub's floor
+# for every other transaction (150 ms, planner.link.hub.MIN_RESEND_WALL) is
+# 2.3 s of mission time at 15x (the soak, seed 100047: a copter's lost CLIMB
+# was resent 2.3 s later, after TCAS had called it non-compliant and
+# reversed the pair, and the two crossed 4.3 m apart). A resend too early
+# costs a duplicate that the vehicle answers again (the same altitude, the
+# same mode: nothing changes), and a command that fails is sent again by the
+# next cycle anyway.
+ADVISORY_RESEND_WALL = 0.01
 RESUME_CHECK = 2.0          # mission s after an advisory's end before its aircraft must be back in AUTO
 RESUME_TRIES = 3            # times the way back to the mission is sent
 
@@ -324,6 +334,7 @@ class Avoidance:
         next cycle to send again."""
         for txn in txns:
             txn.ack_timeout = self.settings.period
+            txn.min_resend_wall = ADVISORY_RESEND_WALL
             self.stats.commands += 1
             outcome = await self.hub.run(txn)
             if outcome.result is CommandResult.CANCELLED and (
