@@ -159,3 +159,18 @@ def test_a_lost_ones_airspace_is_held_until_its_battery_must_have_run_out():
     assert "ac1" in c._traffic() and c._airspace_holders(c.now()) == {"ac1"}
     ac1.aloft_until = c.now() - 1.0
     assert "ac1" not in c._traffic() and c._airspace_holders(c.now()) == frozenset()
+
+
+def test_one_raised_over_a_column_still_coming_down_is_not_moved_down_step_by_step():
+    """Soak seed 100035: raised to 48 m over a copter coming down from 18 m,
+    moved again ("48 m, not 48 m") when another aircraft's death was looked
+    at, the column by then a little lower. Only the task's own level brings
+    it back down."""
+    c, ac3, uploads = _working_beside(80.0, (150.0, 150.0))
+    asyncio.run(c._keep_tasks_clear(c.now()))
+    raised = ac3.planned_altitude
+    assert raised >= 110.0 and len(uploads) == 1
+    ac1 = c.state.aircraft["ac1"]
+    ac1.death_band = (ac1.death_band[0] - 2.0, ac1.death_band[1] - 2.0)   # a little lower now
+    asyncio.run(c._keep_tasks_clear(c.now()))
+    assert len(uploads) == 1 and ac3.planned_altitude == raised

@@ -1389,10 +1389,12 @@ class MissionController:
             task = self.state.tasks[ac.task]
             if task.lanes and task.next_lane >= len(task.lanes):
                 continue
-            flying = ac.planned_altitude
+            flying, level = ac.planned_altitude, self._task_altitude(task)
             stays_clear = abs(self._clear_altitude(ac, task, flying, quiet=True) - flying) <= 0.5
-            raised = abs(flying - self._task_altitude(task)) > 0.5
-            if stays_clear and not (raised and abs(self._clear_altitude(ac, task, quiet=True) - flying) > 0.5):
+            # back to the task's own level only: not down after a column that
+            # is still coming down (the soak, seed 100035: "48 m, not 48 m")
+            back = abs(flying - level) > 0.5 and abs(self._clear_altitude(ac, task, quiet=True) - level) <= 0.5
+            if stays_clear and not back:
                 continue
             plan = self._plan_task(ac, task)
             why = "clear of those that may fly there unseen or unsteered" if not stays_clear else \
