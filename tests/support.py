@@ -191,3 +191,20 @@ async def wait_until(condition, what: str, wall: float = 30.0) -> None:
         if loop.time() > end:
             raise AssertionError(f"timed out waiting for {what}")
         await asyncio.sleep(0.01)
+
+
+async def planner_and_readback(clock, port: int, check_port: int):
+    """A planner-side hub on `port` and a read-back ground station (sysid
+    254) on the vehicle's lossless --out link at `check_port`, both once
+    vehicle 1 is heard on each; the caller closes them."""
+    from planner.link.hub import Hub
+    hub, check = Hub(clock), Hub(clock, sysid=254)
+    try:
+        await hub.connect(f"udpin:127.0.0.1:{port}")
+        await check.connect(f"udpin:127.0.0.1:{check_port}")
+        await wait_until(lambda: 1 in hub.routes and 1 in check.routes, "the vehicle's heartbeat")
+    except BaseException:
+        await hub.close()
+        await check.close()
+        raise
+    return hub, check

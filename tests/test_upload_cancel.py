@@ -21,7 +21,7 @@ from planner.link.mission_client import (MissionUpload, TransferResult,
 from planner.link.wire import MAV, MissionItem
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from .support import free_udp_port, read_back_mission, wait_until
+from .support import free_udp_port, planner_and_readback, read_back_mission, wait_until
 from .test_lossy_links import _mission
 
 SPEEDUP = 20.0
@@ -44,11 +44,8 @@ def test_cancelled_upload_stops_on_the_wire_and_leaves_the_old_mission(processes
 
     async def main():
         clock = MissionClock(SPEEDUP)
-        hub, check = Hub(clock), Hub(clock, sysid=254)
+        hub, check = await planner_and_readback(clock, port, check_port)
         try:
-            await hub.connect(f"udpin:127.0.0.1:{port}")
-            await check.connect(f"udpin:127.0.0.1:{check_port}")
-            await _wait(lambda: 1 in hub.routes and 1 in check.routes, "the vehicle's heartbeat")
             rng = random.Random(3)
             old = _mission(rng, 8, home0)
             done = await hub.run(MissionUpload(1, 1, old, home_at_seq0=home0))

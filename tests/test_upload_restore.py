@@ -15,7 +15,6 @@ import random
 import pytest
 
 from planner.clock import MissionClock
-from planner.link.hub import Hub
 from planner.link.mission_client import mission_crc, mission_difference
 from planner.link.wire import MissionItem
 from planner.mission.xmlio import load_mission
@@ -23,7 +22,7 @@ from planner.runtime.controller import MissionController, RunOptions
 from planner.runtime.missions import PlannedMission
 from planner.runtime.timeline import Timeline
 
-from .support import ROOT, free_udp_port, read_back_mission, wait_until
+from .support import ROOT, free_udp_port, planner_and_readback, read_back_mission, wait_until
 from .test_lossy_links import _mission
 
 SPEEDUP = 20.0
@@ -45,11 +44,8 @@ def test_a_failed_upload_leaves_the_previous_mission(processes, store):
 
     async def main():
         clock = MissionClock(SPEEDUP)
-        hub, check = Hub(clock), Hub(clock, sysid=254)
+        hub, check = await planner_and_readback(clock, port, check_port)
         try:
-            await hub.connect(f"udpin:127.0.0.1:{port}")
-            await check.connect(f"udpin:127.0.0.1:{check_port}")
-            await _wait(lambda: 1 in hub.routes and 1 in check.routes, "the vehicle's heartbeat")
             c = MissionController(load_mission(ROOT / "missions" / "two-planes.xml"), hub, clock,
                                   Timeline(), RunOptions(tcas=False))
             ac = next(a for a in c.state.aircraft.values() if a.spec.sysid == 1)
@@ -131,11 +127,8 @@ def test_an_upload_cut_by_the_link_is_restored_on_an_in_place_vehicle(processes)
                         "--mission-store", "in-place", "--gcs", f"udp:127.0.0.1:{proxy.address[1]}",
                         "--api-port-base", "0", "--out", f"udp:127.0.0.1:{check_port}")
         clock = MissionClock(SPEEDUP)
-        hub, check = Hub(clock), Hub(clock, sysid=254)
+        hub, check = await planner_and_readback(clock, port, check_port)
         try:
-            await hub.connect(f"udpin:127.0.0.1:{port}")
-            await check.connect(f"udpin:127.0.0.1:{check_port}")
-            await _wait(lambda: 1 in hub.routes and 1 in check.routes, "the vehicle's heartbeat")
             c = MissionController(load_mission(ROOT / "missions" / "two-planes.xml"), hub, clock,
                                   Timeline(), RunOptions(tcas=False))
             ac = next(a for a in c.state.aircraft.values() if a.spec.sysid == 1)
