@@ -55,7 +55,10 @@ def test_the_replacement_works_over_a_copter_coming_down_on_its_battery_failsafe
     rc, out, summary = run_planner(processes, str(path), port, SPEEDUP, tmp_path / "out",
                                    "--max-duration", "400", "--event", f"{KILL_AT}:kill:ac2", timeout=240)
     assert summary is not None, out[-3000:]
-    assert summary["aircraft"]["ac2"]["death_reason"].startswith("battery"), summary["aircraft"]
+    # PX4 switches to AUTO.LAND and reports the failed battery in the same
+    # moment: whichever message the planner reads first names the death
+    # ("battery FAILED" or "left the mission: LAND (Battery failure detected)")
+    assert "battery" in summary["aircraft"]["ac2"]["death_reason"].lower(), summary["aircraft"]
     task = summary["tasks"]["t1"]
     assert task["flown_by"] == ["ac2", "ac1"], task
     assert rc == 0 and summary["finished"] == "all tasks done", (summary["finished"], task, out[-3000:])
