@@ -66,6 +66,15 @@ async def _upload_and_check(rig, sysid, items, previous, home_at_seq0):
             assert mission_difference(tuple(items), down.items, first) is None
         return True, outcome
     assert outcome.detail and outcome.result.value in ("rejected", "timeout")
+    if outcome.unsettled:
+        # the last item was out and neither the final ACK nor a read-back
+        # came: the outcome says the vehicle holds one mission or the other
+        # (whole); it must not hold a mix of them
+        assert "could not be read back" in outcome.detail, outcome
+        assert (mission_difference(previous, held, first) is None
+                or mission_difference(tuple(items), held, first) is None), \
+            f"unsettled upload ({outcome.detail}) left a mixed mission"
+        return False, outcome
     assert mission_difference(previous, held, first) is None, \
         f"failed upload ({outcome.detail}) left a mixed mission"
     return False, outcome
@@ -86,9 +95,8 @@ def test_mission_uploads_survive_a_bad_link(kind, rate, seed):
             for n in (10, 20, 6):
                 items = _mission(rng, n, home0)
                 success, _ = await _upload_and_check(rig, 1, items, previous, home0)
-                if success:
-                    ok += 1
-                    previous = tuple(items)
+                ok += success
+                previous = _held(rig.vehicle(1), home0)   # checked above: one whole mission
             c = rig.proxy.up.counters, rig.proxy.down.counters
             assert all(x.dropped and x.duplicated and x.held for x in c), rig.proxy.summary()
             return ok

@@ -2,8 +2,8 @@
 vehicle, with messages lost and duplicated on the way (no sockets)."""
 from __future__ import annotations
 
-from planner.link.mission_client import (COUNT_RESEND, GIVE_UP, ITEM_TIMEOUT, MissionDownload,
-                                         MissionUpload, TransferResult)
+from planner.link.mission_client import (COUNT_RESEND, DOWNLOAD_RESENDS, GIVE_UP, ITEM_TIMEOUT,
+                                         MissionDownload, MissionUpload, TransferResult)
 from planner.link.wire import MAV, MissionItem
 
 VEHICLE = 7
@@ -127,6 +127,53 @@ def test_download_with_lost_and_duplicated_items():
     down.handle(_item_msg(items[1], 1), 5.1)
     (ack,) = down.handle(_item_msg(items[2], 2), 5.2)
     assert ack.get_type() == "MISSION_ACK" and ack.type == MAV.MAV_MISSION_ACCEPTED
+    assert down.outcome.ok and list(down.outcome.items) == items
+
+
+def _stalled_download(period: float) -> tuple[MissionDownload, float, int]:
+    """A download whose item 1 never comes, ticked every `period` mission s
+    (as the hub's wall floor spaces resends at a high speedup): the mission
+    time it gave up at and the requests it sent for item 1."""
+    items = _items(3)
+    down = MissionDownload(VEHICLE, 1)
+    down.start(0.0)
+    down.handle(_from_vehicle(MAV.MAVLink_mission_count_message(255, 190, 3, 0)), 0.1)
+    down.handle(_item_msg(items[0], 0), 0.2)       # progress at 0.2; then nothing
+    now, sent = 0.2, 0
+    while not down.done and now < 120:
+        now += period
+        sent += bool(down.tick(now))
+    return down, now, sent
+
+
+def test_download_gives_up_after_the_time_and_enough_resends():
+    # ticked often (1x, a fast link): the time bound ends it
+    down, now, sent = _stalled_download(0.05)
+    assert down.outcome.result is TransferResult.TIMEOUT and down.outcome.item == 1
+    assert GIVE_UP < now - 0.2 < GIVE_UP + 0.5 and sent > DOWNLOAD_RESENDS
+    assert "item 1" in down.outcome.detail and f"{sent} resends" in down.outcome.detail
+    # resends spaced 1.5 mission s (10x, the hub's 150 ms floor): GIVE_UP
+    # holds only 5; it waits for DOWNLOAD_RESENDS of them
+    down, now, sent = _stalled_download(1.5)
+    assert down.outcome.result is TransferResult.TIMEOUT
+    assert sent == DOWNLOAD_RESENDS and now - 0.2 > DOWNLOAD_RESENDS * 1.5 > GIVE_UP
+
+
+def test_download_counts_resends_from_its_last_step_forward():
+    items = _items(3)
+    down = MissionDownload(VEHICLE, 1)
+    down.start(0.0)
+    down.handle(_from_vehicle(MAV.MAVLink_mission_count_message(255, 190, 3, 0)), 0.1)
+    now = 0.1
+    for _ in range(DOWNLOAD_RESENDS - 1):        # item 0 lost many times ...
+        now += 1.5
+        assert down.tick(now)
+    down.handle(_item_msg(items[0], 0), now)     # ... then it came
+    for _ in range(DOWNLOAD_RESENDS - 1):        # as many again for item 1: not given up
+        now += 1.5
+        assert down.tick(now) and not down.done
+    down.handle(_item_msg(items[1], 1), now)
+    down.handle(_item_msg(items[2], 2), now)
     assert down.outcome.ok and list(down.outcome.items) == items
 
 

@@ -70,6 +70,27 @@ def test_ardupilot_lost_final_ack_is_settled_by_reading_back():
     assert mission_difference(tuple(items), _held(server), 1) is None
 
 
+def test_an_ambiguous_end_that_cannot_be_read_back_is_unsettled():
+    """Every ACCEPTED and every item the read-back asks for are lost: the
+    vehicle holds the new mission, and the outcome must not call it kept
+    or failed. It is a TIMEOUT marked unsettled, so whoever checks accepts
+    either whole mission; a clean failure (old mission kept) is not."""
+    server = MissionServer(1, lambda: HOME)
+    items = _items(5)
+    up = MissionUpload(1, 1, items, home_at_seq0=True)
+    _run(up, server, drop=lambda m: _is_accept(m) or (
+        m.get_type() == "MISSION_ITEM_INT" and up._verify is not None), t_end=300.0)
+    assert up.outcome.result is TransferResult.TIMEOUT and up.outcome.unsettled, up.outcome
+    assert "could not be read back" in up.outcome.detail
+    assert mission_difference(tuple(items), _held(server), 1) is None
+    # a failure before the last item is out is settled: the old mission stays
+    server = MissionServer(1, lambda: HOME)
+    up = MissionUpload(1, 1, items, home_at_seq0=True)
+    _run(up, server, drop=lambda m: m.get_type() == "MISSION_REQUEST_INT" and m.seq == 3, t_end=300.0)
+    assert up.done and not up.outcome.ok and not up.outcome.unsettled, up.outcome
+    assert len(_held(server)) == 1
+
+
 def test_px4_lost_final_ack_is_acked_again():
     server = Px4MissionServer(1, lambda: HOME)
     items = _items(4)

@@ -66,6 +66,7 @@ def test_cancelled_upload_stops_on_the_wire_and_leaves_the_old_mission(processes
             assert upload.outcome.item is not None and CUT_AT <= upload.outcome.item < COUNT - 1
             assert f"at item {upload.outcome.item} of {COUNT}" in upload.outcome.detail
             assert "MISSION_ACK CANCELLED sent" in upload.outcome.detail
+            assert not upload.outcome.unsettled    # the last item never went: the old one stays
             assert hub.in_flight(MissionUpload) == 0
             # a ghost transaction would answer the vehicle's re-requests meanwhile
             await _wait(lambda: clock.now() > 10.0 + upload.progress_at, "the vehicle's own timeout")
@@ -96,6 +97,7 @@ def test_cancel_after_the_last_item_says_the_outcome_is_unknown():
     assert [m.type for m in out] == [MAV.MAV_MISSION_OPERATION_CANCELLED]
     assert up.outcome.result is TransferResult.CANCELLED
     assert "could not be read back" in up.outcome.detail and up.outcome.item == 2
+    assert up.outcome.unsettled
 
 
 def test_the_run_end_lets_an_upload_in_flight_end_and_reports_it(processes, tmp_path):

@@ -23,6 +23,15 @@ MAX_RETRIES = 5
 # time and 6 tries in a row fail for 1 item in 60, so a long mission would
 # rarely get through. 7.5 s stays within ArduPilot's 8 s upload timeout.
 GIVE_UP = MAX_RETRIES * ACK_TIMEOUT
+# A download also needs this many resends since its last step forward
+# before it gives up. At a high speedup the hub's wall-time floor on resends
+# (150 ms: 1.5 mission s at 10x) leaves only 5 in GIVE_UP, and at 30 % loss
+# each way 6 tries in a row fail for 1 item in 55: a 20-item read-back then
+# failed one time in three (the read-back that settles an upload's ambiguous
+# end, tests/test_lossy_links.py). 11 tries fail for 1 item in 1600. An
+# upload keeps the time bound alone: the vehicle drops an upload after its
+# own timeout (ArduPilot 8 s, PX4 5 s), so waiting longer gains nothing.
+DOWNLOAD_RESENDS = 2 * MAX_RETRIES
 COUNT_RESEND = 2 * ITEM_TIMEOUT   # MISSION_COUNT / REQUEST_LIST until the first answer
 _REQUEST_INT = MAV.MAVLINK_MSG_ID_MISSION_REQUEST_INT
 _ITEM_INT = MAV.MAVLINK_MSG_ID_MISSION_ITEM_INT
@@ -41,6 +50,10 @@ class TransferOutcome:
     detail: str = ""
     item: int | None = None   # the item the transfer failed at, when known
     items: tuple[MissionItem, ...] = ()
+    # An upload that ended after its last item was out, without the final
+    # ACK and without a read-back: the vehicle holds either this mission or
+    # its previous one, whole (never a mix), and nobody knows which.
+    unsettled: bool = False
 
     @property
     def ok(self) -> bool:
@@ -250,7 +263,7 @@ class MissionUpload(_Transaction):
             self._finish(TransferOutcome(
                 TransferResult.TIMEOUT,
                 f"{self._why_verify}, and the mission could not be read back ({outcome.detail})",
-                len(self.items) - 1))
+                len(self.items) - 1, unsettled=True))
             return out
         diff = mission_difference(self.items, outcome.items, 1 if self.home_at_seq0 else 0)
         if diff is None:
@@ -291,7 +304,8 @@ class MissionUpload(_Transaction):
                   else f"at item {self._last_sent} of {n}")
             detail = f"cancelled ({why}) {at}: MISSION_ACK CANCELLED sent" + self._in_place_note()
             item = self._last_sent
-        self._finish(TransferOutcome(TransferResult.CANCELLED, detail, item))
+        self._finish(TransferOutcome(TransferResult.CANCELLED, detail, item,
+                                     unsettled=self._all_sent))
         return [self._ack(MAV.MAV_MISSION_OPERATION_CANCELLED)]
 
     def _in_place_note(self, refused: bool = False) -> str:
@@ -440,6 +454,7 @@ class MissionDownload(_Transaction):
         if kind == "MISSION_COUNT" and self.count is None:
             self.count = msg.count
             self.progress_at = now
+            self.retries = 0
             self._answered("list", now)
             if self.count == 0:
                 self._finish(TransferOutcome(TransferResult.SUCCESS, "empty", None, ()))
@@ -458,6 +473,7 @@ class MissionDownload(_Transaction):
             self._answered(len(self.received), now)
             self.received.append(item)
             self.progress_at = now
+            self.retries = 0   # resends since the last step forward are what count
             if len(self.received) == self.count:
                 self._finish(TransferOutcome(TransferResult.SUCCESS, "downloaded", None,
                                              tuple(self.received)))
@@ -479,11 +495,13 @@ class MissionDownload(_Transaction):
         if self.done or now < self.deadline:
             return []
         self.retries += 1
-        if now - self.progress_at > GIVE_UP and self.retries > MAX_RETRIES:
+        if now - self.progress_at > GIVE_UP and self.retries > DOWNLOAD_RESENDS:
+            quiet = now - self.progress_at
             self._finish(TransferOutcome(
                 TransferResult.TIMEOUT,
-                f"no answer for item {len(self.received)} for {GIVE_UP:.1f} s"
-                if self.count is not None else f"no MISSION_COUNT for {GIVE_UP:.1f} s",
+                f"no answer for item {len(self.received)} for {quiet:.1f} s ({self.retries - 1} resends)"
+                if self.count is not None
+                else f"no MISSION_COUNT for {quiet:.1f} s ({self.retries - 1} resends)",
                 len(self.received) if self.count is not None else None))
             return []
         if self.count is None:
