@@ -658,7 +658,8 @@ class Tcas:
             """Whether x may go `sense` without reversing the sense it has
             moved with in this resolution (a hold between does not reset it);
             one that a climb it cannot stop comes up into may turn up."""
-            return self._committed(x) * sense >= 0 or x in self._reversing or (sense > 0 and x in forced)
+            return (self._committed(x) * sense >= 0 or x in self._reversing or (sense > 0 and x in forced)
+                    or self._only_unsteerable(x, g))
 
         def goes_with(x: int, sense: int, side: dict[int, set[int]]) -> bool:
             """Whether all of x's partners beyond it on that side go `sense`,
@@ -691,6 +692,17 @@ class Tcas:
             else:
                 out.no_room.append((min(upper, lower), max(upper, lower)))
         return senses, g
+
+    def _only_unsteerable(self, x: int, g: "_Graph") -> bool:
+        """Whether every partner of x is one TCAS cannot steer for good (its
+        own failsafe's landing, a pilot's: deaf, and not merely in a takeoff
+        climb that ends). Not reversing keeps a pair's senses complementary;
+        such a partner has no sense to keep, its path is its own, so x may
+        turn to whichever side has room (soak seed 100080: a plane out of
+        its takeoff at 40 m, committed to the climb it had flown, was left
+        level under one gliding down onto it on its battery failsafe)."""
+        mates = g.above.get(x, set()) | g.below.get(x, set())
+        return bool(mates) and all(j in self._bound and j not in self._takeoff for j in mates)
 
     def _holds_for_sooner(self, x: int) -> bool:
         """Whether x holds in the middle of its stack and its new partners

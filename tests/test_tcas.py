@@ -12,6 +12,7 @@ import math
 import os
 from dataclasses import dataclass, field
 
+import pytest
 from hypothesis import assume, example, given, settings, strategies as st
 
 from planner.mission.model import TcasSettings
@@ -304,6 +305,7 @@ class Flyer:
     vz_accel: float = 3.0       # m/s^2 (multirotor 2.5) and altitude loop gain /s (multirotor 1.0)
     alt_gain: float = 0.4
     takeoff: float | None = None   # climbing out to this altitude: deaf to advisories until there
+    steered: bool = True        # False: TCAS cannot command it (its failsafe's landing): its own path
 
 
 EXAMPLES = int(os.environ.get("MAVCOOP_FUZZ_EXAMPLES", "30"))
@@ -346,12 +348,16 @@ def fly(flyers: list[Flyer], seconds: float, settings: TcasSettings = S, dt: flo
     for step in range(int(seconds / dt)):
         now = step * dt
         if avoid and step % every == 0:
-            tracks = [Track(f.sysid, (f.x, f.y, f.z), (f.vx, f.vy, f.vz), 0.1, f.planned, f.climb_max, f.sink_max,
-                            follows=f.takeoff is None, takeoff_altitude=f.takeoff) for f in flyers]
+            # (one TCAS cannot steer is reported as the avoidance does: planned where it is, deaf)
+            tracks = [Track(f.sysid, (f.x, f.y, f.z), (f.vx, f.vy, f.vz), 0.1, f.planned if f.steered else f.z,
+                            f.climb_max, f.sink_max, follows=f.takeoff is None and f.steered,
+                            takeoff_altitude=f.takeoff) for f in flyers]
             d = tcas.step(now, tracks)
             decisions.append((d, [(p.upper, k[0] + k[1] - p.upper) for k, p in tcas.pairs.items()
                                   if p.threat is Threat.RA]))
             for f in flyers:
+                if not f.steered:
+                    continue
                 if f.sysid in d.advisories and f.comply:
                     orders.append((step + delay, f, d.advisories[f.sysid].target_altitude))
                 elif f.sysid in d.returning:
@@ -360,6 +366,7 @@ def fly(flyers: list[Flyer], seconds: float, settings: TcasSettings = S, dt: flo
             _, f, f.target = orders.pop(0)
         for f in flyers:
             vstep(f, dt)
+            f.log.append((f.x, f.y, f.z))
         for i, a in enumerate(flyers):
             for b in flyers[i + 1:]:
                 if math.hypot(a.x - b.x, a.y - b.y) < settings.dmod and abs(a.z - b.z) < settings.alim:
@@ -755,6 +762,28 @@ def test_the_middle_of_a_stack_keeps_holding_when_a_fourth_joins_below():
     check_properties(flyers, losses, decisions, two=True, stacks=True)
     assert all(senses(d)[1] == 0 for d, _ in decisions if {1, 3, 4} <= set(senses(d)))
     assert any({1, 3, 4} <= set(senses(d)) for d, _ in decisions)
+
+
+@pytest.mark.parametrize("sink, along", [(2.9, 0.0), (2.9, -20.0), (2.0, 0.0)])
+def test_one_out_of_its_takeoff_under_one_gliding_down_unsteered_descends_clear(sink, along):
+    """Soak seed 100080: a plane on its battery failsafe's forced landing
+    (TCAS cannot steer it) glides down across another's takeoff climb. The
+    climber, deaf until its takeoff ends at 40 m, had been told CLIMB (its
+    own climb) and, out of it, was not let reverse that: level under the
+    glider, "no room", 3.4 m at the closest approach. Against a partner
+    with no sense of its own, it turns to the side with room: down."""
+    dead = Flyer(1, 206.3, 264.7, 62.9 + 6 * sink, -10.7, -8.6, planned=0.0, vrate=sink, vz=-sink,
+                 steered=False)
+    climber = Flyer(2, 92.0, 20.0 + along, 0.5, 0.0, 15.0, planned=110.0, vz=3.6, takeoff=TAKEOFF)
+    losses, decisions = fly([dead, climber], 20.0)
+    assert any(d.new_ra for d, _ in decisions)
+    assert not any(d.no_room for d, _ in decisions)
+    out = [d for d, _ in decisions if 2 in d.advisories and 2 not in d.climbing_out]
+    assert out and all(d.advisories[2].sense < 0 for d in out), [senses(d) for d in out]
+    # within DMOD: 9.5, 7.5 and 13.7 m before; the soak counts a loss under 5 m
+    closest = min(abs(a[2] - b[2]) for a, b in zip(dead.log, climber.log)
+                  if math.hypot(a[0] - b[0], a[1] - b[1]) < S.dmod)
+    assert closest >= 10.0 + (sink < 2.5) * 4.0, closest
 
 
 # -- stacks with aircraft in their takeoff climbs ---------------------------------------
