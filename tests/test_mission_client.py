@@ -87,6 +87,40 @@ def test_upload_error_ack_names_the_item_and_reason():
     assert "NO_SPACE" in up.outcome.detail
 
 
+def test_upload_outlives_a_stale_error_before_its_first_request():
+    """A lossy link delivered the vehicle's ERROR to a late copy of the
+    last upload's final item just after this COUNT: not a refusal of it."""
+    up = MissionUpload(VEHICLE, 1, _items(2))
+    up.start(0.0)
+    (again,) = up.handle(_ack(MAV.MAV_MISSION_ERROR), 0.05)
+    assert not up.done and again.get_type() == "MISSION_COUNT" and again.count == 2
+    up.handle(_request(0), 0.1)
+    up.handle(_request(1), 0.2)
+    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 0.3)
+    assert up.outcome.ok, up.outcome
+
+
+def test_upload_refused_at_its_count_is_refused_again_then_fails():
+    up = MissionUpload(VEHICLE, 1, _items(2))
+    up.start(0.0)
+    assert up.handle(_ack(MAV.MAV_MISSION_NO_SPACE), 0.05)      # the COUNT again
+    up.handle(_ack(MAV.MAV_MISSION_NO_SPACE), 0.1)              # its answer: a refusal
+    assert up.outcome.result is TransferResult.REJECTED and "NO_SPACE" in up.outcome.detail
+
+
+def test_upload_ignores_a_denied_download_once_its_items_flow():
+    """ArduPilot denies a download while it receives: a late copy of our own
+    MISSION_REQUEST_LIST, not a refusal of the upload it is taking."""
+    up = MissionUpload(VEHICLE, 1, _items(3))
+    up.start(0.0)
+    up.handle(_request(0), 0.1)
+    assert up.handle(_ack(MAV.MAV_MISSION_DENIED), 0.15) == [] and not up.done
+    up.handle(_request(1), 0.2)
+    up.handle(_request(2), 0.3)
+    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 0.4)
+    assert up.outcome.ok, up.outcome
+
+
 def test_upload_gives_up_after_retries_and_cancels_on_the_vehicle():
     up = MissionUpload(VEHICLE, 1, _items(2))
     up.start(0.0)

@@ -151,6 +151,7 @@ class MissionUpload(_Transaction):
         self._why_verify = ""
         self._verify_tries = 0
         self._resent_last = False
+        self._refused = False      # an error answered before the first item request (see _on_ack)
         self._ready: dict[int, object] = {}   # seq -> the item message prefetch packed
 
     def _count(self):
@@ -230,7 +231,23 @@ class MissionUpload(_Transaction):
             return []
         if msg.type == MAV.MAV_MISSION_INVALID_SEQUENCE and not self._all_sent:
             return []      # ArduPilot: a duplicate reached it; it asks again itself
+        if msg.type == MAV.MAV_MISSION_DENIED and self._last_sent is not None and not self._all_sent:
+            # Once it asks for our items it has taken our upload: ArduPilot
+            # denies only another GCS's items, and a download (ours: a late
+            # copy of an earlier MISSION_REQUEST_LIST) while it receives.
+            return []
         reason = f"vehicle answered {enum_name('MAV_MISSION_RESULT', msg.type)}"
+        if self._last_sent is None and not self._refused:
+            # Before it has asked for any item, an error may be a stale one:
+            # its answer to a late copy of the last upload's final item
+            # (ArduPilot, no longer receiving, answers ERROR), which a lossy
+            # link delivers after this COUNT. A vehicle that refuses this
+            # upload (NO_SPACE, DENIED, PX4's ERROR while busy) refuses the
+            # COUNT sent again as well; only then is it a refusal.
+            self._refused = True
+            self.deadline = now + self._period(COUNT_RESEND)
+            self._sent("count", now)
+            return [self._count()]
         if self._all_sent:
             if self._verify is None:
                 return self._start_verify(reason + " after the last item", now)
