@@ -39,6 +39,11 @@ class AutopilotProfile:
     # vehicle left the planner's mission on its own: its failsafe (RTL, LAND),
     # a pilot or another ground station took it.
     planner_modes: frozenset[int] = frozenset({10, 12, 13, 15})   # AUTO LOITER TAKEOFF GUIDED
+    # True when an advisory takes the vehicle out of its mission (ArduCopter
+    # to GUIDED, PX4 to AUTO.LOITER), so that a mission start would end the
+    # advisory: the controller starts a task only once it is over. ArduPlane
+    # changes altitude within AUTO, and the advisory is re-asserted after a start.
+    advises_outside_mission: bool = False
 
     def mode_name(self, custom_mode: int) -> str:
         return mavutil.mode_mapping_apm.get(custom_mode, f"mode {custom_mode}")
@@ -177,9 +182,11 @@ def px4_mode(main: int, sub: int = 0) -> int:
 
 
 ARDUPLANE = AutopilotProfile("ArduPlane", auto_mode=10, loiter_mode=12, home_at_seq0=True)
-ARDUCOPTER = ArduCopterProfile("ArduCopter", auto_mode=3, loiter_mode=5, home_at_seq0=True)
+ARDUCOPTER = ArduCopterProfile("ArduCopter", auto_mode=3, loiter_mode=5, home_at_seq0=True,
+                               advises_outside_mission=True)
 PX4 = Px4Profile("PX4", auto_mode=px4_mode(4, 4), loiter_mode=px4_mode(4, 3), home_at_seq0=False,
-                 planner_modes=frozenset({px4_mode(4, 2), px4_mode(4, 3), px4_mode(4, 4)}))
+                 planner_modes=frozenset({px4_mode(4, 2), px4_mode(4, 3), px4_mode(4, 4)}),
+                 advises_outside_mission=True)
 
 MULTIROTORS = (MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
                MAV.MAV_TYPE_TRICOPTER)

@@ -102,3 +102,62 @@ def test_no_report_since_the_start_sends_nothing():
     c, clock, ac, v = _started_copter()
     _cycle(c, clock, 20.0)
     assert _sent_starts(c) == 0
+
+
+def _start_under_advisory(profile, held_until: float):
+    """_start_task of S1-S2 for red, flown by `profile`, while TCAS holds
+    it until mission time `held_until`; returns (controller, clock, the
+    start commands sent at each look at the advisory while it held)."""
+    from planner.link.mission_client import TransferOutcome, TransferResult
+
+    c, clock, ac, v = _started_copter()
+    ac.profile = profile
+    task = c.state.tasks["S1-S2"]
+
+    async def upload(a, p):
+        return TransferOutcome(TransferResult.SUCCESS, "accepted", None, p.items)
+
+    async def sleep(seconds: float) -> None:
+        clock.t += seconds
+        await asyncio.sleep(0)
+
+    starts_while_held = []
+
+    def in_resolution(sysid: int) -> bool:
+        held = clock.t < held_until
+        if held:
+            starts_while_held.append(_sent_starts(c))
+        return held
+
+    c.upload, clock.sleep, c.in_resolution = upload, sleep, in_resolution
+
+    async def go():
+        await c._start_task(ac, task, ac.plan)
+        assert _sent_starts(c) == 0 or profile is not ARDUCOPTER   # not while the phase waits
+        while c._background:
+            await asyncio.gather(*c._background)
+    asyncio.run(go())
+    return c, clock, starts_while_held
+
+
+def test_a_task_start_waits_until_no_advisory_holds_the_aircraft():
+    """Soak seed 100096: a copter under a CLIMB advisory was started on its
+    survey a second later; AUTO took it back to 40 m under the other one.
+    Now the mission is uploaded at once but started only once TCAS has let
+    the aircraft go, by a background task (the phase, and the control loop
+    that waits for it, go on)."""
+    c, clock, starts_while_held = _start_under_advisory(ARDUCOPTER, 3.0)
+    assert len(starts_while_held) >= 10 and set(starts_while_held) == {0}
+    assert _sent_starts(c) == 1 and clock.t >= 3.0
+    texts = [e.text for e in c.timeline.events if e.kind == "start"]
+    assert any("starts once its resolution advisory ends" in t for t in texts), texts
+    assert any("flying from lane 1" in t for t in texts), texts
+
+
+def test_a_plane_is_started_at_once_its_advisory_is_asserted_again():
+    """ArduPlane changes altitude within AUTO: starting its task does not
+    end the advisory (TCAS sends it again for the new mission)."""
+    from planner.profiles import ARDUPLANE
+
+    c, clock, _ = _start_under_advisory(ARDUPLANE, 3.0)
+    assert _sent_starts(c) == 1 and clock.t == 0.0

@@ -143,6 +143,7 @@ class MissionController:
         self._started_at: dict[str, float] = {}   # aircraft -> when its task mission started
         # aircraft -> mission time by which its accepted launch must be seen circling
         self._standby_due: dict[str, float] = {}
+        self._relanded: dict[str, int] = {}   # relaunches that found it landed, per aircraft
         self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
         self._start_checks: dict[str, _StartCheck] = {}   # task starts not yet seen flown
         self.finished_reason = ""
@@ -613,9 +614,37 @@ class MissionController:
         120 s from now by default: TCAS steers it again if need be)."""
         assert ac.profile is not None
         deadline = self.now() + 120.0 if deadline is None else deadline
-        while self.in_resolution(ac.spec.sysid) and self.now() <= deadline:
+        while self._held_by_advisory(ac) and self.now() <= deadline:
             await self.clock.sleep(0.2)
         return await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+
+    def _held_by_advisory(self, ac: Aircraft) -> bool:
+        """Under a resolution advisory that a mission start would end."""
+        return ac.profile is not None and ac.profile.advises_outside_mission \
+            and self.in_resolution(ac.spec.sysid)
+
+    async def _released(self, ac: Aircraft, task: Task, plan: PlannedMission) -> bool:
+        """Wait until no advisory that a start would end holds `ac` (120 s
+        at most: TCAS steers it again if need be); False when it no longer
+        flies `plan` for `task` by then (it died, or was given another)."""
+        deadline = self.now() + 120.0
+        while self._held_by_advisory(ac) and self.now() <= deadline:
+            await self.clock.sleep(0.2)
+        return ac.task == task.name and ac.plan is plan
+
+    async def _start_clear_of_advisories(self, ac: Aircraft, plan: PlannedMission) -> str | None:
+        """Start a just-uploaded task mission once no advisory holds the
+        aircraft, then let TCAS re-assert one begun meanwhile: the new
+        mission's AUTO and its altitudes undo an advisory (soak seed 100096:
+        a copter told CLIMB was started on its survey a second later, stayed
+        at 40 m, "not complying", and met the other copter again at tau
+        2.8 s, 4.5 m apart)."""
+        if self.avoidance is not None:
+            self.avoidance.mission_changed(ac.spec.sysid)   # its items' altitudes, until the start
+        failure = await self._start_when_clear(ac, plan)
+        if self.avoidance is not None:
+            self.avoidance.mission_changed(ac.spec.sysid)
+        return failure
 
     def _here(self, v: VehicleState) -> Here:
         lat, lon = self.origin.to_int(v.x, v.y)
@@ -951,6 +980,17 @@ class MissionController:
                     ac.standby_pending = False
                     self.state.set_aircraft(now, ac, AircraftStatus.ALIVE,
                                             f"circling {ac.spec.standby}")
+            if ac.standby_pending and not ac.reviving and v.has_position and not v.airborne \
+                    and not v.armed and self._relanded.get(ac.name, 0) < LAUNCH_ATTEMPTS:
+                # Relaunched from the air, it landed all the same and disarmed
+                # (soak seed 100189: a copter revived 1.4 m up on its battery
+                # failsafe's LAND, sent to its standby point without a takeoff,
+                # touched down as AUTO came; the run waited for it 750 s):
+                # relaunched again, from the ground.
+                self._relanded[ac.name] = self._relanded.get(ac.name, 0) + 1
+                ac.standby_pending, ac.revive_requested = False, True
+                self.timeline.add(now, "revive", ac.name, "on the ground, disarmed, before it reached "
+                                  f"{ac.spec.standby}: launched again")
             due = self._standby_due.get(ac.name)
             if ac.status is AircraftStatus.UNSTARTED and not ac.launching and due is not None and now > due:
                 # accepted, but never seen circling (flown off by its own
@@ -1425,12 +1465,21 @@ class MissionController:
             return
         if failure is None:
             ac.plan, ac.planned_altitude = plan, plan.altitude
-            if self.avoidance is not None:
-                self.avoidance.mission_changed(ac.spec.sysid)
-            failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
-            self._task_started(ac, self.now())
-        elif started is not None:
+            if self._held_by_advisory(ac):
+                self._spawn(self._restart_task(ac, task, plan))   # not holding the control loop
+                return
+            await self._restart_task(ac, task, plan)
+            return
+        if started is not None:
             self._started_at[ac.name] = started
+        self.timeline.add(self.now(), "error", ac.name, f"could not move {task.name} clear: {failure}")
+
+    async def _restart_task(self, ac: Aircraft, task: Task, plan: PlannedMission) -> None:
+        """_move's start of the task's new plan, once no advisory holds it."""
+        if not await self._released(ac, task, plan):
+            return
+        failure = await self._start_clear_of_advisories(ac, plan)
+        self._task_started(ac, self.now())
         if failure is not None:
             self.timeline.add(self.now(), "error", ac.name, f"could not move {task.name} clear: {failure}")
 
@@ -1451,9 +1500,23 @@ class MissionController:
         if failure is None:
             ac.plan = plan
             ac.planned_altitude = plan.altitude
-            if self.avoidance is not None:
-                self.avoidance.mission_changed(ac.spec.sysid)
-            failure = await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+            if self._held_by_advisory(ac):
+                # its start waits for TCAS to let it go: flight time, so
+                # outside the phase this start belongs to
+                self.timeline.add(self.now(), "start", ac.name, f"{task.name}: {len(plan)} items accepted; "
+                                  "it starts once its resolution advisory ends")
+                self._spawn(self._begin_task(ac, task, plan, None))
+                return
+        await self._begin_task(ac, task, plan, failure)
+
+    async def _begin_task(self, ac: Aircraft, task: Task, plan: PlannedMission, failure: str | None) -> None:
+        """Start `task` by its uploaded `plan` (see _start_clear_of_advisories),
+        or say why it could not be, and give the task back."""
+        assert ac.profile is not None
+        if failure is None:
+            if not await self._released(ac, task, plan):
+                return
+            failure = await self._start_clear_of_advisories(ac, plan)
         now = self.now()
         if failure is None:
             self._task_started(ac, now)
