@@ -129,7 +129,10 @@ def test_aircraft_whose_own_failsafe_takes_it_home_leaves_its_task(processes, tm
     rc, out, summary = run_planner(processes, "missions/two-planes.xml", port, SPEEDUP, tmp_path)
     assert rc == 0, out[-3000:]
     near = summary["aircraft"]["near"]
-    assert near["status"] == "DEAD" and "left the mission: RTL" in near["death_reason"], near
+    # the failsafe's RTL, confirmed by a second HEARTBEAT (MODE_CONFIRM), or
+    # the MAV_STATE_CRITICAL the failsafe reports in the first one
+    assert near["status"] == "DEAD" and ("left the mission: RTL" in near["death_reason"]
+                                         or "MAV_STATE_CRITICAL" in near["death_reason"]), near
     task = summary["tasks"]["zone"]
     assert task["status"] == "DONE" and task["flown_by"] == ["near", "far"], task
     events = [(e["kind"], e["subject"], e["text"]) for e in summary["timeline"]]

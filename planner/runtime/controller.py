@@ -44,6 +44,11 @@ ALTITUDE_COMMANDS = frozenset({MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_TAKEOFF
 START_SETTLE = 1.0        # mission s after a start before MISSION_CURRENT counts as its answer
 START_CHECK = 6.0         # mission s a started aircraft may still report its standby circle
 START_TRIES = 3           # times a start is sent again when the vehicle stays on its circle
+# A mode the planner does not fly in counts once a later HEARTBEAT, this many
+# mission s on, still reports it: a lossy link that reorders delivered one
+# from before a start after the start's ACK (soak seed 100096: a copter
+# declared DEAD for an RTL it had left, which then flew its task unsteered).
+MODE_CONFIRM = 0.9
 CONTROL_PERIOD = 0.2      # mission seconds between control cycles
 LAUNCH_ATTEMPTS = 4       # standby uploads + launch commands before an aircraft is counted out
 LAUNCH_RETRY_WAIT = 3.0   # mission seconds between two launch attempts
@@ -144,6 +149,7 @@ class MissionController:
         # aircraft -> mission time by which its accepted launch must be seen circling
         self._standby_due: dict[str, float] = {}
         self._relanded: dict[str, int] = {}   # relaunches that found it landed, per aircraft
+        self._off_mission: dict[str, float] = {}   # first HEARTBEAT in a mode not the planner's
         self._last_current: dict[str, int] = {}   # aircraft -> MISSION_CURRENT seq seen last
         self._start_checks: dict[str, _StartCheck] = {}   # task starts not yet seen flown
         self.finished_reason = ""
@@ -834,7 +840,8 @@ class MissionController:
         if ac.profile is not None and ac.status in (AircraftStatus.ALIVE, AircraftStatus.WORKING) \
                 and v.airborne:
             mode = ac.profile.left_mission(v.base_mode, v.custom_mode)
-            if mode:
+            since = self._off_mission.get(ac.name)
+            if mode and since is not None and v.heard - since >= MODE_CONFIRM:
                 # Its own failsafe, a pilot or another GCS took it: the planner
                 # no longer flies it, so its task must move on.
                 return f"left the mission: {mode}"
@@ -1005,7 +1012,12 @@ class MissionController:
         ac = self.state.by_sysid(v.sysid)
         if ac is None:
             return
-        if kind == "GLOBAL_POSITION_INT":
+        if kind == "HEARTBEAT":
+            if ac.profile is not None and ac.profile.left_mission(msg.base_mode, msg.custom_mode):
+                self._off_mission.setdefault(ac.name, self.now())
+            else:
+                self._off_mission.pop(ac.name, None)
+        elif kind == "GLOBAL_POSITION_INT":
             track = self.tracks[ac.name]
             if not track or self.now() - track[-1][0] >= 0.5:
                 track.append((self.now(), v.x, v.y, v.alt))
