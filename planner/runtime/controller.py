@@ -619,10 +619,15 @@ class MissionController:
         holds it (AUTO would undo the advisory; by `deadline` at the latest,
         120 s from now by default: TCAS steers it again if need be)."""
         assert ac.profile is not None
+        await self._advisory_over(ac, deadline)
+        return await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
+
+    async def _advisory_over(self, ac: Aircraft, deadline: float | None = None) -> None:
+        """Return once no advisory that a mission start would end holds
+        `ac`, or at `deadline` (120 s from now by default)."""
         deadline = self.now() + 120.0 if deadline is None else deadline
         while self._held_by_advisory(ac) and self.now() <= deadline:
             await self.clock.sleep(0.2)
-        return await self._commands(ac, ac.profile.start_mission(ac.spec.sysid, plan.first_seq))
 
     def _held_by_advisory(self, ac: Aircraft) -> bool:
         """Under a resolution advisory that a mission start would end."""
@@ -633,9 +638,7 @@ class MissionController:
         """Wait until no advisory that a start would end holds `ac` (120 s
         at most: TCAS steers it again if need be); False when it no longer
         flies `plan` for `task` by then (it died, or was given another)."""
-        deadline = self.now() + 120.0
-        while self._held_by_advisory(ac) and self.now() <= deadline:
-            await self.clock.sleep(0.2)
+        await self._advisory_over(ac)
         return ac.task == task.name and ac.plan is plan
 
     async def _start_clear_of_advisories(self, ac: Aircraft, plan: PlannedMission) -> str | None:
