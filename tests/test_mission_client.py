@@ -87,6 +87,14 @@ def test_upload_error_ack_names_the_item_and_reason():
     assert "NO_SPACE" in up.outcome.detail
 
 
+def _complete(up: MissionUpload, first: int, t: float) -> None:
+    """The vehicle asks for items `first`.. in turn, then accepts the upload."""
+    for seq in range(first, len(up.items)):
+        t += 0.1
+        up.handle(_request(seq), t)
+    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), t + 0.1)
+
+
 def test_upload_outlives_a_stale_error_before_its_first_request():
     """A lossy link delivered the vehicle's ERROR to a late copy of the
     last upload's final item just after this COUNT: not a refusal of it."""
@@ -94,9 +102,7 @@ def test_upload_outlives_a_stale_error_before_its_first_request():
     up.start(0.0)
     (again,) = up.handle(_ack(MAV.MAV_MISSION_ERROR), 0.05)
     assert not up.done and again.get_type() == "MISSION_COUNT" and again.count == 2
-    up.handle(_request(0), 0.1)
-    up.handle(_request(1), 0.2)
-    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 0.3)
+    _complete(up, 0, 0.05)
     assert up.outcome.ok, up.outcome
 
 
@@ -115,9 +121,7 @@ def test_upload_ignores_a_denied_download_once_its_items_flow():
     up.start(0.0)
     up.handle(_request(0), 0.1)
     assert up.handle(_ack(MAV.MAV_MISSION_DENIED), 0.15) == [] and not up.done
-    up.handle(_request(1), 0.2)
-    up.handle(_request(2), 0.3)
-    up.handle(_ack(MAV.MAV_MISSION_ACCEPTED), 0.4)
+    _complete(up, 1, 0.15)
     assert up.outcome.ok, up.outcome
 
 
