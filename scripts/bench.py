@@ -171,6 +171,9 @@ def waypoints(n: int, home_e7: tuple[int, int]) -> list:
                                  z=50.0 + i % 7) for i in range(n - 1)]
 
 
+TURNS = 4   # turns of each transfer client (bench_transfer)
+
+
 async def _heard(hub) -> None:
     heard = asyncio.get_running_loop().create_future()
     hub.subscribe(lambda m: m.get_type() == "HEARTBEAT" and not heard.done() and heard.set_result(True))
@@ -266,13 +269,16 @@ def run_worker(kind: str, port: int, sizes: list[int], repeats: int) -> dict:
 
 def bench_transfer(sizes: list[int], repeats: int) -> dict:
     """Both clients against one SITL vehicle in the same run, taking turns
-    (ours, MAVSDK, ours, ...), `repeats` transfers each per turn."""
+    (ours, MAVSDK, ours, ...), TURNS turns each of `repeats` transfers: at
+    1000 items both run at the loopback round-trip floor and one run's
+    ratio moved by up to 18 % with two turns; more turns average the
+    machine's drift out of it."""
     gcs, api = free_udp_port(), free_udp_port()
     sitl = start("-m", "sitl", "--vehicle", "fixedwing", "--home", "43.5645,1.4790,150",
                  "--gcs", f"udp:127.0.0.1:{gcs}", "--api-port-base", str(api), log=Path(os.devnull))
     runs: dict[str, list[dict]] = {"ours": [], "mavsdk": []}
     try:
-        for _ in range(2):
+        for _ in range(TURNS):
             runs["ours"].append(run_worker("ours", gcs, sizes, repeats))
             runs["mavsdk"].append(run_worker("mavsdk", api, sizes, repeats))
     finally:
