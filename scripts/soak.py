@@ -398,19 +398,16 @@ def tlog_tracks(tlog: Path, origin) -> tuple[dict[int, list[tuple[float, float, 
                                              dict[int, list[tuple[float, float]]]]:
     """Positions per sysid (planner time, east, north, alt) and the vehicles'
     own clocks (planner time, time_boot_ms / 1000) from the planner's tlog."""
-    from pymavlink import mavutil
-    log = mavutil.mavlink_connection(str(tlog), dialect="ardupilotmega")
+    from planner.link.tlog import read_tlog    # record by record: see its docstring
     tracks: dict[int, list] = {}
     clocks: dict[int, list] = {}
-    while True:
-        m = log.recv_match(type="GLOBAL_POSITION_INT")
-        if m is None:
-            return tracks, clocks
-        if m.get_srcComponent() != 1:
+    for stamp, m in read_tlog(tlog):
+        if m.get_type() != "GLOBAL_POSITION_INT" or m.get_srcComponent() != 1:
             continue
         x, y = origin.to_local(m.lat / 1e7, m.lon / 1e7)
-        tracks.setdefault(m.get_srcSystem(), []).append((m._timestamp, x, y, m.relative_alt / 1000.0))
-        clocks.setdefault(m.get_srcSystem(), []).append((m._timestamp, m.time_boot_ms / 1000.0))
+        tracks.setdefault(m.get_srcSystem(), []).append((stamp, x, y, m.relative_alt / 1000.0))
+        clocks.setdefault(m.get_srcSystem(), []).append((stamp, m.time_boot_ms / 1000.0))
+    return tracks, clocks
 
 
 def clock_ratio(clocks: dict[int, list[tuple[float, float]]]) -> float:

@@ -243,3 +243,17 @@ def test_replay_of_other_logs(live, tmp_path):
     r = replay(str(bare), "--mission", MISSION)
     assert r.returncode == 0, r.stderr
     assert _has_colour(_pixels(tmp_path / "bare-map.png"), (0, 128, 0))
+
+
+def test_a_mavlink1_frame_in_the_log_loses_nothing(live, tmp_path):
+    """The socket fuzz's run: a forged MAVLink 1 frame right after the
+    journal's first record, and the replay found no mission in the log."""
+    _, _, summary, tlog = live
+    data = tlog.read_bytes()
+    first = 8 + data[9] + 12                       # the journal's first record (a MAVLink 2 TUNNEL)
+    v1 = data[:8] + bytes.fromhex("fe0200febe2e0100c074")
+    odd = tmp_path / "with-v1.tlog"
+    odd.write_bytes(data[:first] + v1 + data[first:])
+    log, plain = read_log(odd), read_log(tlog)
+    assert log.mission.name == plain.mission.name and log.events == plain.events
+    assert log.records == plain.records + 1

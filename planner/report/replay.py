@@ -8,11 +8,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pymavlink import mavutil
-
 from ..coverage import Lane
 from ..errors import MavcoopError, MissionFileError
 from ..geo import GeoOrigin
+from ..link.tlog import read_tlog
 from ..link.wire import AUTOPILOT_COMPID
 from ..mission.model import Mission
 from ..mission.xmlio import load_mission, parse_mission
@@ -79,38 +78,29 @@ def read_log(path: str | Path, mission_file: str | Path | None = None) -> RunLog
     end: dict | None = None
     events: list[Event] = []
     positions: list[tuple[float, int, int, int, int]] = []   # unix, sysid, lat, lon, rel alt mm
-    conn = mavutil.mavlink_connection(str(p), dialect="ardupilotmega", robust_parsing=True)
     records, from_v, to_v = 0, 0, 0
-    try:
-        while True:
-            msg = conn.recv_msg()
-            if msg is None:
-                break
-            kind = msg.get_type()
-            if kind == "BAD_DATA":
+    for _, msg in read_tlog(p):
+        kind = msg.get_type()
+        records += 1
+        if msg.get_srcSystem() == 255 and kind != "TUNNEL":
+            to_v += 1
+        elif msg.get_srcSystem() != 255:
+            from_v += 1
+        if kind == "TUNNEL":
+            doc = journal.feed(msg)
+            if doc is None:
                 continue
-            records += 1
-            if msg.get_srcSystem() == 255 and kind != "TUNNEL":
-                to_v += 1
-            elif msg.get_srcSystem() != 255:
-                from_v += 1
-            if kind == "TUNNEL":
-                doc = journal.feed(msg)
-                if doc is None:
-                    continue
-                if doc["kind"] == "start":
-                    start = doc
-                elif doc["kind"] == "amend" and start is not None:
-                    start = {**start, "mission_xml": doc["mission_xml"]}   # the operator's `add`
-                elif doc["kind"] == "event":
-                    events.append(Event(doc["t"], doc["event"], doc["subject"], doc["text"]))
-                elif doc["kind"] == "end":
-                    end = doc
-            elif kind == "GLOBAL_POSITION_INT" and msg.get_srcComponent() == AUTOPILOT_COMPID:
-                positions.append((msg._timestamp, msg.get_srcSystem(), msg.lat, msg.lon,
-                                  msg.relative_alt))
-    finally:
-        conn.close()
+            if doc["kind"] == "start":
+                start = doc
+            elif doc["kind"] == "amend" and start is not None:
+                start = {**start, "mission_xml": doc["mission_xml"]}   # the operator's `add`
+            elif doc["kind"] == "event":
+                events.append(Event(doc["t"], doc["event"], doc["subject"], doc["text"]))
+            elif doc["kind"] == "end":
+                end = doc
+        elif kind == "GLOBAL_POSITION_INT" and msg.get_srcComponent() == AUTOPILOT_COMPID:
+            positions.append((msg._timestamp, msg.get_srcSystem(), msg.lat, msg.lon,
+                              msg.relative_alt))
     if records == 0:
         raise ReplayError(f"{p}: no MAVLink packets in this file (not a .tlog?)")
     if (start is None or start.get("mission_xml") is None) and mission_file is None:
