@@ -60,11 +60,14 @@ def test_mixed_fleet_does_every_task_with_able_aircraft(processes, tmp_path, aut
 
 
 def test_an_aircraft_is_only_given_what_it_can_finish_with_its_reserve(processes, tmp_path):
-    """'near' is the nearer aircraft but its declared endurance (110 s, 20 %
-    reserve) cannot cover the zone and the way back: 'far' must get it."""
+    """'near' is the nearer aircraft but its declared endurance (100 s, 20 %
+    reserve: 80 s above it even on a full battery) cannot cover the zone
+    and the way back (about 83 s): 'far' must get it. (With 110 s it was
+    borderline: 83.6 s left at 96 % when the allocation came at 61 s on a
+    slow machine, and near got the zone, to be relieved 15 s later.)"""
     text = (ROOT / "missions" / "two-planes.xml").read_text()
     short = text.replace('standby="SB1" cruise_speed="15" color="green"/>',
-                         'standby="SB1" cruise_speed="15" color="green" endurance="110"/>')
+                         'standby="SB1" cruise_speed="15" color="green" endurance="100"/>')
     assert short != text
     path = tmp_path / "two-planes.xml"
     path.write_text(short)
