@@ -86,12 +86,8 @@ def sitl_for(mission, port: int, speedup: float, *extra: str, log: Path | None =
 
 # ---------------------------------------------------------------------- phases + replanning
 def tlog_messages(path: Path):
-    from pymavlink import mavutil
-    log = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
-    while True:
-        m = log.recv_msg()
-        if m is None:
-            return
+    from planner.link.tlog import read_tlog    # record by record: see its docstring
+    for _, m in read_tlog(path):
         yield m
 
 

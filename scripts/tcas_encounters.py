@@ -204,16 +204,14 @@ def fly(encounters: list[Encounter], tcas: bool, speedup: float, out: Path, name
 
 def read_tracks(tlog: Path) -> dict[int, np.ndarray]:
     """Per sysid (t, x, y, alt) from the GLOBAL_POSITION_INT the vehicles sent."""
-    from pymavlink import mavutil
+    from planner.link.tlog import read_tlog    # record by record: see its docstring
     origin = GeoOrigin(*HOME)
-    log = mavutil.mavlink_connection(str(tlog), dialect="ardupilotmega")
     rows: dict[int, list] = {}
-    while True:
-        m = log.recv_match(type="GLOBAL_POSITION_INT")
-        if m is None:
-            break
+    for stamp, m in read_tlog(tlog):
+        if m.get_type() != "GLOBAL_POSITION_INT":
+            continue
         x, y = origin.to_local(m.lat / 1e7, m.lon / 1e7)
-        rows.setdefault(m.get_srcSystem(), []).append((m._timestamp, x, y, m.relative_alt / 1000.0))
+        rows.setdefault(m.get_srcSystem(), []).append((stamp, x, y, m.relative_alt / 1000.0))
     return {s: np.array(r) for s, r in rows.items()}
 
 

@@ -1480,10 +1480,7 @@ class MissionController:
             return
         if failure is None:
             ac.plan, ac.planned_altitude = plan, plan.altitude
-            if self._held_by_advisory(ac):
-                self._spawn(self._restart_task(ac, task, plan))   # not holding the control loop
-                return
-            await self._restart_task(ac, task, plan)
+            await self._now_or_later(ac, self._restart_task(ac, task, plan))
             return
         if started is not None:
             self._started_at[ac.name] = started
@@ -1516,13 +1513,20 @@ class MissionController:
             ac.plan = plan
             ac.planned_altitude = plan.altitude
             if self._held_by_advisory(ac):
-                # its start waits for TCAS to let it go: flight time, so
-                # outside the phase this start belongs to
                 self.timeline.add(self.now(), "start", ac.name, f"{task.name}: {len(plan)} items accepted; "
                                   "it starts once its resolution advisory ends")
-                self._spawn(self._begin_task(ac, task, plan, None))
-                return
+            await self._now_or_later(ac, self._begin_task(ac, task, plan, None))
+            return
         await self._begin_task(ac, task, plan, failure)
+
+    async def _now_or_later(self, ac: Aircraft, start) -> None:
+        """Await `start` now, or leave it to a background task while an
+        advisory that it waits for holds `ac`: that wait is flight time, so
+        neither the phase being timed nor the control loop waits with it."""
+        if self._held_by_advisory(ac):
+            self._spawn(start)
+        else:
+            await start
 
     async def _begin_task(self, ac: Aircraft, task: Task, plan: PlannedMission, failure: str | None) -> None:
         """Start `task` by its uploaded `plan` (see _start_clear_of_advisories),
