@@ -187,12 +187,12 @@ def test_the_loop_reads_datagrams_on_time_while_routes_are_searched():
     child = asyncio.run(in_child_process())
     thread = asyncio.run(in_thread())
     assert len(child) > 100 and len(thread) > 100, (len(child), len(thread))
-    # (the control: a fifth to two fifths late on the bench's busy cores;
-    # 7.8 % once on a noisy machine, failing a bound of 10 %)
-    assert late(thread) > 0.05, f"control: {late(thread):.1%} late in a thread"
-    # Other jobs on the machine delay some datagrams either way (6 % at a
-    # load of 4.5 beside the busy loops): the child must do far better.
-    assert late(child) < late(thread) / 3, (
+    # The thread is the control: a fifth to two fifths late on the bench's
+    # busy cores, but 7.8 % and 1.3 % on two runs of a quieter machine, where
+    # it shows nothing. Other jobs delay some datagrams either way (6 % at a
+    # load of 4.5 beside the busy loops): the child must do far better than
+    # the thread, and be on time (98 %) when the thread kept up too.
+    assert late(child) <= max(late(thread) / 3, 0.02), (
         f"{late(child):.1%} of datagrams later than {switch * 1e3:g} ms with the search in a child "
         f"process, {late(thread):.1%} in a thread")
 
