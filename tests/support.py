@@ -17,6 +17,19 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+def listening_gcs(port: int = 0, **kw):
+    """A pymavlink `udpin` link on 127.0.0.1:`port` with a 4 MB receive buffer.
+
+    A fleet at 20x sends thousands of datagrams a second; with the default
+    208 KB buffer a test process that loses the CPU for a few hundred ms on a
+    loaded machine has the kernel drop what arrives meanwhile (a
+    MISSION_ITEM_REACHED, an ACK), and the test fails for the machine's sake."""
+    from pymavlink import mavutil
+    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", **kw)
+    conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+    return conn
+
+
 def free_udp_ports(count: int) -> int:
     """First of `count` consecutive free UDP ports (for BASE+i port schemes)."""
     while True:

@@ -18,7 +18,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil, mavwp  # noqa: E402
 
-from .support import free_udp_port  # noqa: E402
+from .support import free_udp_port, listening_gcs  # noqa: E402
 
 SPEEDUP = 10
 HOME = (43.5645, 1.4790, 150.0)
@@ -111,7 +111,7 @@ def test_mavwp_file_roundtrip(processes, tmp_path, vehicle):
     assert loader.load(str(path)) == len(ITEMS)
 
     port = free_udp_port()
-    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190)
+    conn = listening_gcs(port, source_system=255, source_component=190)
     try:
         start_sitl(processes, vehicle, port)
         hb = conn.wait_heartbeat(timeout=5)
@@ -154,7 +154,7 @@ def test_mavwp_upload_as_deprecated_mission_item(processes, tmp_path):
     loader = mavwp.MAVWPLoader(target_system=1, target_component=1)
     loader.load(str(path))
     port = free_udp_port()
-    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190)
+    conn = listening_gcs(port, source_system=255, source_component=190)
     try:
         start_sitl(processes, "fixedwing", port)
         assert conn.wait_heartbeat(timeout=5) is not None

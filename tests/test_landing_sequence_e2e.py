@@ -12,7 +12,7 @@ import time
 
 from pymavlink import mavutil
 
-from .support import ROOT, free_udp_port, start_fleet
+from .support import ROOT, free_udp_port, listening_gcs, start_fleet
 
 SPEEDUP = 15
 LAND_AT = 60          # mission s: both launched (10 s apart), near on its task
@@ -53,7 +53,7 @@ def test_two_planes_told_to_land_at_once_land_one_after_the_other(processes, tmp
     path = ROOT / "missions" / "two-planes.xml"
     mission = load_mission(path)
     port = free_udp_port()
-    watcher = mavutil.mavlink_connection("udpin:127.0.0.1:0")        # held: nobody else gets it
+    watcher = listening_gcs()        # held: nobody else gets it
     wport = watcher.port.getsockname()[1]
     start_fleet(processes, mission, port, SPEEDUP, "--out", f"udp:127.0.0.1:{wport}")
     planner = processes.start("-m", "planner", "run", str(path), "--connect", f"udpin:127.0.0.1:{port}",

@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port, run_planner, start_fleet
+from .support import ROOT, free_udp_port, listening_gcs, run_planner, start_fleet
 
 SPEEDUP = 20
 
@@ -102,8 +102,7 @@ def _set_param(port: int, name: str, value: float) -> None:
     """PARAM_SET on a vehicle's API link (the vehicle sends it to `port`),
     as MAVProxy's `param set` does, waiting for the vehicle's PARAM_VALUE echo."""
     from pymavlink import mavutil
-    link = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=250,
-                                      dialect="ardupilotmega")
+    link = listening_gcs(port, source_system=250, dialect="ardupilotmega")
     try:
         link.wait_heartbeat(timeout=30)
         for _ in range(20):

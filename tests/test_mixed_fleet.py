@@ -11,7 +11,7 @@ from pymavlink import mavutil
 from planner.mission.model import InspectTask
 from planner.mission.xmlio import load_mission
 
-from .support import ROOT, free_udp_port, run_planner, start_fleet
+from .support import ROOT, free_udp_port, listening_gcs, run_planner, start_fleet
 
 SPEEDUP = 20
 
@@ -92,8 +92,7 @@ def test_an_aircraft_whose_battery_will_not_last_is_relieved_before_it_fails(pro
     mission = load_mission(ROOT / "missions" / "two-planes.xml")
     port, side = free_udp_port(), free_udp_port()
     start_fleet(processes, mission, port, SPEEDUP, "--out", f"udp:127.0.0.1:{side}")
-    gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{side}", source_system=250, source_component=190,
-                                     dialect="ardupilotmega")
+    gcs = listening_gcs(side, source_system=250, source_component=190, dialect="ardupilotmega")
     planner = processes.start("-m", "planner", "run", "missions/two-planes.xml", "--connect",
                               f"udpin:127.0.0.1:{port}", "--speedup", str(SPEEDUP), "--out",
                               str(tmp_path), "--max-duration", "900", stdin=subprocess.DEVNULL)

@@ -15,6 +15,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
 from sitl.geo import Geo  # noqa: E402
 
+from .support import listening_gcs  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 HOME = (43.5645, 1.4790, 150.0)
 GEO = Geo(*HOME)
@@ -37,11 +39,7 @@ def ll(x, y):
 class Sitl:
     def __init__(self, args):
         self.port = free_udp_port()
-        self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{self.port}", source_system=255,
-                                               source_component=190, dialect="ardupilotmega")
-        # The fleet at 25x sends thousands of datagrams a second: a default
-        # receive buffer overflows while the test is busy and drops ACKs.
-        self.conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+        self.conn = listening_gcs(self.port, source_system=255, source_component=190, dialect="ardupilotmega")
         cmd = [sys.executable, "-m", "sitl", "--home", ",".join(map(str, HOME)), "--gcs",
                f"udp:127.0.0.1:{self.port}", "--api-port-base", "0", "--speedup", str(SPEEDUP)] + args
         self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

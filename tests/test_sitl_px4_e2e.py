@@ -10,12 +10,11 @@ import time
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
 from sitl.autopilot import px4 as X  # noqa: E402
 
-from .support import Processes, free_udp_port  # noqa: E402
+from .support import Processes, free_udp_port, listening_gcs  # noqa: E402
 
 HOME = (43.5645, 1.4790, 150.0)
 SPEEDUP = 20
@@ -28,8 +27,7 @@ def e7(dlat, dlon):
 class Gcs:
     def __init__(self, procs: Processes, args: list[str]):
         self.port = free_udp_port()
-        self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{self.port}", source_system=255,
-                                               source_component=190, dialect="ardupilotmega")
+        self.conn = listening_gcs(self.port, source_system=255, source_component=190, dialect="ardupilotmega")
         self.proc = procs.start("-m", "sitl", "--home", ",".join(map(str, HOME)), "--gcs",
                                 f"udp:127.0.0.1:{self.port}", "--api-port-base", "0", "--speedup", str(SPEEDUP), *args)
         self.addr, self.lines = {}, []
