@@ -29,8 +29,10 @@ QUIET_TIMEOUT = 1.0   # mission seconds of silence before missing indices are as
 # (not after N resends alone: at 30 % loss each way half the round trips
 # fail, and a full list has hundreds; nor after the time alone: at a high
 # speedup the hub's wall-time floor on resends leaves few in GIVE_UP).
-# 8 resends at 50 % round-trip loss fail 1 time in 500.
-MAX_RETRIES = 8
+# 16 resends at 50 % round-trip loss fail 1 time in 130 000 (8 failed 1 in
+# 500, and a run of the suite makes a dozen transfers at that loss). A name
+# the vehicle does not have costs 8.5 mission seconds to report.
+MAX_RETRIES = 16
 GIVE_UP = 5.0
 READ_BATCH = 8        # missing indices asked for at once
 INT_TYPES = {MAV.MAV_PARAM_TYPE_UINT8, MAV.MAV_PARAM_TYPE_INT8, MAV.MAV_PARAM_TYPE_UINT16,
