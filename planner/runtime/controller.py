@@ -823,6 +823,17 @@ class MissionController:
                 # back, or a failure the operator cleared.
                 # Once relaunched it stays DEAD until it circles its standby
                 # point (standby_pending): one relaunch, not one per cycle.
+                if ac.standby_pending and not ac.reviving and reason.startswith("no heartbeat"):
+                    # Silent again on its way back: a death by link loss like
+                    # any other (where it was, how long it can stay up), so it
+                    # is relaunched when heard again, wherever its own
+                    # failsafe took it meanwhile (not left DEAD because it is
+                    # circling somewhere else than its standby point).
+                    ac.standby_pending = False
+                    self._declare_dead(now, ac, reason)
+                    self.timeline.add(now, "status", ac.name, f"still dead: {reason} on its way back to "
+                                      f"{ac.spec.standby}: relaunched once heard again")
+                    continue
                 if not reason and not ac.reviving and not ac.standby_pending and (
                         ac.revive_requested or ac.death_reason.startswith("no heartbeat")):
                     ac.reviving = True
