@@ -674,8 +674,12 @@ class MissionController:
                 self._watch_health(now)
             # else this process was not scheduled for a while (a loaded
             # machine at high speedup): let the datagrams queued meanwhile
-            # be read before anyone is judged silent.
-            last = now
+            # be read before anyone is judged silent. Only the loop's own
+            # sleep is timed so: while it awaits an allocation's uploads
+            # the loop reads datagrams, and counting that time as a stall
+            # skipped every health check of a run whose uploads kept failing
+            # (soak seed 100020: the SITL gone, each upload timing out after
+            # 14 s, the aircraft re-allocated at once, never declared DEAD).
             self._watch_endurance(now)
             self._watch_standby(now)
             self._watch_starts(now)
@@ -701,6 +705,7 @@ class MissionController:
                 self.finished_reason = f"gave up after {self.options.max_duration:.0f} s"
                 self.timeline.add(now, "end", "planner", self.finished_reason)
                 return
+            last = self.now()
             await self.clock.sleep(CONTROL_PERIOD)
 
     async def _until(self, coro, t_end: float) -> None:
