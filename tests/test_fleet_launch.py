@@ -86,36 +86,19 @@ def test_the_deadline_is_kept_while_an_allocations_uploads_hang():
     gives up at --max-duration instead of waiting for them."""
     import asyncio
 
-    from planner.clock import MissionClock
     from planner.link.hub import Hub
-    from planner.mission.model import AircraftStatus
-    from planner.mission.xmlio import load_mission
-    from planner.profiles import ARDUPLANE
-    from planner.runtime.controller import MissionController, RunOptions
-    from planner.runtime.timeline import Timeline
 
-    from .support import ROOT
+    from .scripted_hub import paper_fleet_circling, run_control_loop
 
     class SilentHub(Hub):
         async def run(self, txn):
             await asyncio.Event().wait()     # no answer, ever
 
     async def scenario():
-        mission = load_mission(ROOT / "missions" / "paper.xml")
-        clock = MissionClock(1.0)
-        c = MissionController(mission, SilentHub(clock), clock, Timeline(),
-                              RunOptions(max_duration=1.0, tcas=False))
+        c = paper_fleet_circling(SilentHub, 1.0, 1.0)
         for ac in c.state.aircraft.values():
-            ac.profile, ac.status, ac.launched = ARDUPLANE, AircraftStatus.ALIVE, True
-            sb, v = mission.waypoint(ac.spec.standby), c.vehicle(ac)
-            v.x, v.y, v.alt, v.position_time, v.seen, v.battery_remaining = sb.x, sb.y, 80.0, 0.0, 1e9, 95
-            v.landed_state = 2   # MAV_LANDED_STATE_IN_AIR
-        c._t_end = c.now() + c.options.max_duration
-        try:
-            await asyncio.wait_for(c._control_loop(), timeout=60)
-        finally:
-            for t in list(c._background):
-                t.cancel()
+            c.vehicle(ac).seen = 1e9         # heard all along
+        await run_control_loop(c)
         return c
 
     c = asyncio.run(scenario())

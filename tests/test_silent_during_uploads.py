@@ -11,22 +11,18 @@ from __future__ import annotations
 
 import asyncio
 
-from planner.clock import MissionClock
 from planner.link.hub import Hub
 from planner.link.mission_client import MissionUpload, TransferOutcome, TransferResult
 from planner.mission.model import AircraftStatus
-from planner.mission.xmlio import load_mission
-from planner.profiles import ARDUPLANE
-from planner.runtime.controller import MissionController, RunOptions
-from planner.runtime.timeline import Timeline
 
-from .support import ROOT
+from .scripted_hub import paper_fleet_circling, run_control_loop
 
 UPLOAD_TIMEOUT = 7.5     # mission s: the mission client's give-up time
 
 
 class DeadVehicleHub(Hub):
-    """Every transfer or command times out, after the time a real one takes to."""
+    """Every mission upload times out, after as long as a real one takes to
+    give up; the allocation sends nothing else."""
 
     async def run(self, txn):
         await self.clock.sleep(UPLOAD_TIMEOUT)
@@ -36,23 +32,9 @@ class DeadVehicleHub(Hub):
 
 
 def test_aircraft_silent_while_their_uploads_fail_are_declared_dead():
-    async def scenario() -> MissionController:
-        mission = load_mission(ROOT / "missions" / "paper.xml")
-        clock = MissionClock(100.0)
-        c = MissionController(mission, DeadVehicleHub(clock), clock, Timeline(),
-                              RunOptions(max_duration=120.0, tcas=False))
-        for ac in c.state.aircraft.values():
-            ac.profile, ac.status, ac.launched = ARDUPLANE, AircraftStatus.ALIVE, True
-            sb, v = mission.waypoint(ac.spec.standby), c.vehicle(ac)
-            v.x, v.y, v.alt, v.position_time, v.battery_remaining = sb.x, sb.y, 80.0, c.now(), 95
-            v.seen = v.heard = c.now()          # heard once, then never again
-            v.landed_state = 2                  # MAV_LANDED_STATE_IN_AIR
-        c._t_end = c.now() + c.options.max_duration
-        try:
-            await asyncio.wait_for(c._control_loop(), timeout=60)
-        finally:
-            for t in list(c._background):
-                t.cancel()
+    async def scenario():
+        c = paper_fleet_circling(DeadVehicleHub, 100.0, 120.0)   # heard once, then never again
+        await run_control_loop(c)
         return c
 
     c = asyncio.run(scenario())
