@@ -19,7 +19,12 @@ pexpect = need("pexpect")
 need("MAVProxy")
 from .test_interop_mavproxy import MAVPROXY  # noqa: E402
 
-SPEEDUP = 20
+# MAVProxy relays every message in Python: at 20x a 0.4 s stall of it on a
+# loaded machine is 7.5 s of mission time, an upload's timeout, and the
+# suite saw launches fail 4 times ("no answer waiting for the request after
+# item 1") in 4 of about 30 runs here, old code and new alike. A user runs
+# it at 1x.
+SPEEDUP = 10
 
 
 def free_tcp_port() -> int:
