@@ -135,7 +135,15 @@ def test_kill_from_the_page_kills_the_aircraft_and_the_page_shows_the_takeover(p
             # kill it once it has flown a lane, so the takeover must resume after it
             task_row = page.locator(f"#tasks tr[data-task='{task}']")
             expect(task_row.locator("td.lanes")).not_to_have_text(re.compile(r"^\s*0/"), timeout=WAIT_MS)
-            page.click(f"button[data-action='kill'][data-aircraft='{victim}']")
+            # the button stays the same element while updates come: rebuilt
+            # with its row on each one, a click could fall between two
+            # (pressed on one button, released on the next) and was lost
+            button = f"button[data-action='kill'][data-aircraft='{victim}']"
+            page.eval_on_selector(button, "b => { b.dataset.seen = 'before' }")
+            clock = page.locator("#clock").inner_text()
+            expect(page.locator("#clock")).not_to_have_text(clock, timeout=WAIT_MS)
+            expect(page.locator(button)).to_have_attribute("data-seen", "before")
+            page.click(button)
             expect(page.locator("#reply")).to_have_text(f"kill sent to {victim}", timeout=WAIT_MS)
             expect(page.locator(f"#aircraft tr[data-aircraft='{victim}'] td.status")).to_have_text(
                 "DEAD", timeout=WAIT_MS)
