@@ -678,8 +678,8 @@ class MissionController:
             # sleep is timed so: while it awaits an allocation's uploads
             # the loop reads datagrams, and counting that time as a stall
             # skipped every health check of a run whose uploads kept failing
-            # (soak seed 100020: the SITL gone, each upload timing out after
-            # 14 s, the aircraft re-allocated at once, never declared DEAD).
+            # (soak seed 100020: the SITL gone, each upload failing after
+            # 7.5 s, the aircraft re-allocated at once, never declared DEAD).
             self._watch_endurance(now)
             self._watch_standby(now)
             self._watch_starts(now)
