@@ -1058,7 +1058,9 @@ class MissionController:
                 self.timeline.add(self.now(), "vehicle", ac.name, msg.text)
         elif kind in ("EXTENDED_SYS_STATE", "HEARTBEAT"):
             flying = (v.landed_state, v.armed)
-            if ac.launched and self._flying.get(ac.name, flying) != flying:
+            # from the launch's first command: its takeoff may be reported
+            # before the planner has the last ACK (CI, test_departure_e2e)
+            if (ac.launched or ac.launching) and self._flying.get(ac.name, flying) != flying:
                 landed = enum_name("MAV_LANDED_STATE", v.landed_state).removeprefix(
                     "MAV_LANDED_STATE_")    # a value this dialect lacks stays a number
                 self.timeline.add(self.now(), "vehicle", ac.name,
