@@ -380,68 +380,105 @@ def polygon_lanes(
     point is nearest ``start_near`` is chosen; without it, low lane first,
     flown forward (east, or north for a north-south lane).
     """
+    _check_lane_arguments(spacing, overshoot, turn_radius, start_near)
+    return SweepZone.of(vertices).lay(spacing, overshoot, start_near, turn_radius, alternate)
+
+
+def _check_lane_arguments(spacing: float, overshoot: float, turn_radius: float,
+                          start_near: tuple[float, float] | None) -> None:
     if not (math.isfinite(spacing) and spacing > 0):
         raise ValueError(f"spacing must be finite and > 0, got {spacing!r}")
     if not (math.isfinite(overshoot) and overshoot >= 0):
         raise ValueError(f"overshoot must be finite and >= 0, got {overshoot!r}")
     if not (math.isfinite(turn_radius) and turn_radius >= 0):
         raise ValueError(f"turn_radius must be finite and >= 0, got {turn_radius!r}")
-    pts = [(float(x), float(y)) for x, y in vertices]
     if start_near is not None and not all(math.isfinite(c) for c in start_near):
         raise ValueError("start_near must be finite")
-    problem = convexity_problem(pts)
-    if problem is not None:
-        raise ValueError(problem)
 
-    (ux, uy), (nx, ny) = _sweep_frame(pts)
-    local = [(x * ux + y * uy, x * nx + y * ny) for x, y in pts]
-    cross_lo = min(c for _, c in local)
-    cross = max(c for _, c in local) - cross_lo
-    count = max(1, math.ceil(cross / spacing - _EPS))
-    step = cross / count
-    rows = []
-    for k in range(count):
-        c = cross_lo + (k + 0.5) * step
-        a_lo, a_hi = _along_extent(local, c - step / 2, c + step / 2)
-        rows.append((c, a_lo - overshoot, a_hi + overshoot))
 
-    skip = 1
-    if alternate is None:
-        alternate = turn_radius > 0 and step < 2 * turn_radius - 1e-9
-    if alternate and turn_radius > 0:
-        skip = max(1, math.ceil(2 * turn_radius / step - _EPS))
-    order = alternate_order(count, skip) if alternate else list(range(count))
+@dataclass(frozen=True)
+class SweepZone:
+    """A convex zone checked once, in the frame its lanes run in (the
+    minimum-width edge's direction, see the note above). A mission's zones
+    are fixed, so each is checked and framed when the mission is made
+    (Mission.sweep_zone); a decision then only lays lanes from it."""
 
-    def point(along: float, across: float) -> tuple[float, float]:
-        x = along * ux + across * nx
-        y = along * uy + across * ny
-        return (float(round(x, 9)) + 0.0, float(round(y, 9)) + 0.0)
+    vertices: tuple[tuple[float, float], ...]
+    u: tuple[float, float]              # unit lane direction
+    n: tuple[float, float]              # unit cross direction
+    local: tuple[tuple[float, float], ...]   # each vertex as (along, cross)
+    cross_lo: float
+    width: float                        # across the lanes
 
-    def plan(reverse_order: bool, reverse_first: bool) -> list[Lane]:
-        seq = order[::-1] if reverse_order else order
-        lanes = []
-        # each row's two ends, once: a lane's ends are the row's, maybe swapped
-        for index, row in enumerate(seq):
-            c, a0, a1 = rows[row]
-            p0, p1 = point(a0, c), point(a1, c)
-            backwards = (index % 2 == 1) != reverse_first
-            lanes.append(Lane(index, p1, p0) if backwards else Lane(index, p0, p1))
-        return lanes
+    @classmethod
+    def of(cls, vertices: Sequence[tuple[float, float]]) -> "SweepZone":
+        """ValueError, saying what is wrong, unless ``vertices`` (either
+        winding) form a strictly convex polygon."""
+        pts = tuple((float(x), float(y)) for x, y in vertices)
+        problem = convexity_problem(pts)
+        if problem is not None:
+            raise ValueError(problem)
+        (ux, uy), (nx, ny) = _sweep_frame(pts)
+        local = tuple((x * ux + y * uy, x * nx + y * ny) for x, y in pts)
+        cross_lo = min(c for _, c in local)
+        return cls(pts, (ux, uy), (nx, ny), local, cross_lo, max(c for _, c in local) - cross_lo)
 
-    if start_near is None:
-        return plan(False, False)
+    def lanes(self, spacing: float, overshoot: float, start_near: tuple[float, float] | None = None,
+              turn_radius: float = 0.0, alternate: bool | None = None) -> list[Lane]:
+        """polygon_lanes over this zone."""
+        _check_lane_arguments(spacing, overshoot, turn_radius, start_near)
+        return self.lay(spacing, overshoot, start_near, turn_radius, alternate)
 
-    # Only the first point decides between the four starts: build the chosen
-    # plan alone (the first of equals, as min() over all four would).
-    best = None
-    for ro in (False, True):
-        c, a0, a1 = rows[order[-1] if ro else order[0]]
-        for rf in (False, True):
-            d = math.dist(point(a1 if rf else a0, c), start_near)
-            if best is None or d < best[0]:
-                best = (d, ro, rf)
-    assert best is not None
-    return plan(best[1], best[2])
+    def lay(self, spacing: float, overshoot: float, start_near: tuple[float, float] | None,
+            turn_radius: float, alternate: bool | None) -> list[Lane]:
+        """lanes() with its arguments already checked."""
+        (ux, uy), (nx, ny), local = self.u, self.n, self.local
+        cross_lo, cross = self.cross_lo, self.width
+        count = max(1, math.ceil(cross / spacing - _EPS))
+        step = cross / count
+        rows = []
+        for k in range(count):
+            c = cross_lo + (k + 0.5) * step
+            a_lo, a_hi = _along_extent(local, c - step / 2, c + step / 2)
+            rows.append((c, a_lo - overshoot, a_hi + overshoot))
+
+        skip = 1
+        if alternate is None:
+            alternate = turn_radius > 0 and step < 2 * turn_radius - 1e-9
+        if alternate and turn_radius > 0:
+            skip = max(1, math.ceil(2 * turn_radius / step - _EPS))
+        order = alternate_order(count, skip) if alternate else list(range(count))
+
+        def point(along: float, across: float) -> tuple[float, float]:
+            x = along * ux + across * nx
+            y = along * uy + across * ny
+            return (float(round(x, 9)) + 0.0, float(round(y, 9)) + 0.0)
+
+        def plan(reverse_order: bool, reverse_first: bool) -> list[Lane]:
+            seq = order[::-1] if reverse_order else order
+            lanes = []
+            # each row's two ends, once: a lane's ends are the row's, maybe swapped
+            for index, row in enumerate(seq):
+                c, a0, a1 = rows[row]
+                p0, p1 = point(a0, c), point(a1, c)
+                backwards = (index % 2 == 1) != reverse_first
+                lanes.append(Lane(index, p1, p0) if backwards else Lane(index, p0, p1))
+            return lanes
+
+        if start_near is None:
+            return plan(False, False)
+
+        # Only the first point decides between the four starts: build the chosen
+        # plan alone (the first of equals, as min() over all four would).
+        best = None
+        for ro in (False, True):
+            c, a0, a1 = rows[order[-1] if ro else order[0]]
+            for rf in (False, True):
+                d = math.dist(point(a1 if rf else a0, c), start_near)
+                if best is None or d < best[0]:
+                    best = (d, ro, rf)
+        assert best is not None
+        return plan(best[1], best[2])
 
 
 def rectangle_vertices(corner1: tuple[float, float],

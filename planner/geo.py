@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 EARTH_RADIUS = 6_378_137.0
@@ -37,3 +38,10 @@ class GeoOrigin:
         """Local metres -> (lat, lon) in degE7, as MISSION_ITEM_INT carries them."""
         lat, lon = self.to_global(x, y)
         return round(lat * 1e7), round(lon * 1e7)
+
+    def to_int_many(self, points: Iterable[tuple[float, float]]) -> list[tuple[int, int]]:
+        """to_int of each point, the same arithmetic in one loop (a survey's
+        items are most of the work of planning its mission)."""
+        lat0, lon0, east, degrees = self.lat, self.lon, self._east_radius, math.degrees
+        return [(round((lat0 + degrees(y / EARTH_RADIUS)) * 1e7), round((lon0 + degrees(x / east)) * 1e7))
+                for x, y in points]

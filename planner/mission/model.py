@@ -16,6 +16,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 
+from planner.coverage import SweepZone
+
 
 class AircraftStatus(str, Enum):
     """The paper's Aircraft Status.
@@ -320,6 +322,27 @@ class Mission:
     # False (settings departures="free"): launches are not held for their ways to
     # cross (planner.departures); for TCAS encounter runs, whose departures meet by design
     separated_departures: bool = True
+    # each valid survey zone, checked and framed once (sweep_zone)
+    _sweep_zones: dict[str, tuple[SurveyTask, SweepZone]] = field(init=False, repr=False, compare=False, hash=False)
+
+    def __post_init__(self) -> None:
+        zones = {}
+        for task in self.tasks:
+            if isinstance(task, SurveyTask):
+                try:
+                    zones[task.name] = (task, SweepZone.of(self.zone(task)))
+                except (ValueError, KeyError):
+                    pass    # a mission made in code with a bad zone: sweep_zone says why
+        object.__setattr__(self, "_sweep_zones", zones)
+
+    def sweep_zone(self, task: SurveyTask) -> SweepZone:
+        """The survey's zone ready to lay lanes in (planner.coverage.SweepZone);
+        ValueError if it is not a convex polygon. A part of a shared zone,
+        not in the file, is checked when asked for."""
+        known = self._sweep_zones.get(task.name)
+        if known is None or known[0] is not task:
+            return SweepZone.of(self.zone(task))
+        return known[1]
 
     @property
     def surveys(self) -> tuple[SurveyTask, ...]:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 
 from ..allocation import Candidate, Job, allocate
 from ..clock import MissionClock
-from ..coverage import Lane, lanes_length, plan_split, polygon_lanes, should_split, turn_radius
+from ..coverage import Lane, lanes_length, plan_split, should_split, turn_radius
 from ..departures import Airspace, Traffic, climb_out_length, conflicts, departure
 from ..errors import MavcoopError
 from ..geo import GeoOrigin
@@ -1147,7 +1147,7 @@ class MissionController:
         # A fixed wing turns outside the zone; a multirotor turns in place.
         fixed_wing = spec.aircraft_type is AircraftType.FIXED_WING
         radius = turn_radius(speed, BANK_LIMIT_DEG) if fixed_wing else 0.0
-        return polygon_lanes(m.zone(spec), spec.spacing, radius, start_near=near, turn_radius=radius)
+        return m.sweep_zone(spec).lanes(spec.spacing, radius, start_near=near, turn_radius=radius)
 
     def _entry(self, task: Task) -> tuple[float, float]:
         """Where an aircraft must fly to work on the task: the start of the
@@ -1319,7 +1319,7 @@ class MissionController:
         if lanes is None:   # not laid yet: estimate with lanes laid from no particular corner
             fixed = spec.aircraft_type is AircraftType.FIXED_WING
             radius = turn_radius(15.0, BANK_LIMIT_DEG) if fixed else 0.0
-            lanes = polygon_lanes(self.mission.zone(spec), spec.spacing, radius, turn_radius=radius)
+            lanes = self.mission.sweep_zone(spec).lanes(spec.spacing, radius, turn_radius=radius)
         duration = spec.duration if isinstance(spec, InspectTask) else 0.0
         return Work(task.name, lanes[0].start, lanes[-1].end, lanes_length(lanes), duration,
                     spec.priority, frozenset({spec.aircraft_type.value}) | spec.needs)
@@ -1405,6 +1405,8 @@ class MissionController:
         at now, kept if still clear (`quiet`: only the answer, nothing on the
         timeline)."""
         alt = self._task_altitude(task) if flying is None else flying
+        if all(b.status is not AircraftStatus.DEAD for b in self.state.aircraft.values() if b is not ac):
+            return alt      # nobody lost nor coming down (both are DEAD)
         now, t = self.now(), self.mission.tcas
         v = self.vehicle(ac)
         path = [(v.x, v.y)] + [p for lane in task.lanes[task.next_lane:] for p in (lane.start, lane.end)]
