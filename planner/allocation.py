@@ -97,12 +97,11 @@ def allocate(
     free_jobs = set(range(len(jobs)))
     free_cands = set(range(len(candidates)))
     result: list[Assignment] = []
-    while True:
-        pairs = [(cost, ji, ci) for (ji, ci), (cost, _) in costs.items()
-                 if ji in free_jobs and ci in free_cands]
-        if not pairs:
-            return result
-        cost, ji, ci = min(pairs)
+    # the cheapest pair left, each time: the first of the sorted pairs whose
+    # job and candidate are both still free
+    for cost, ji, ci in sorted((cost, ji, ci) for (ji, ci), (cost, _) in costs.items()):
+        if ji not in free_jobs or ci not in free_cands:
+            continue
         job, cand = jobs[ji], candidates[ci]
         others = sorted((costs[(ji, k)][0], k) for k in free_cands
                         if k != ci and (ji, k) in costs)
@@ -116,6 +115,7 @@ def allocate(
         ))
         free_jobs.discard(ji)
         free_cands.discard(ci)
+    return result
 
 
 def _reason(cand: Candidate, job: Job, cost: float, travel: float,

@@ -396,6 +396,12 @@ def _check_lane_arguments(spacing: float, overshoot: float, turn_radius: float,
         raise ValueError("start_near must be finite")
 
 
+def centroid(vertices: Sequence[tuple[float, float]]) -> tuple[float, float]:
+    """The mean of the vertices: a zone's representative point."""
+    n = len(vertices)
+    return (sum(p[0] for p in vertices) / n, sum(p[1] for p in vertices) / n)
+
+
 @dataclass(frozen=True)
 class SweepZone:
     """A convex zone checked once, in the frame its lanes run in (the
@@ -409,6 +415,12 @@ class SweepZone:
     local: tuple[tuple[float, float], ...]   # each vertex as (along, cross)
     cross_lo: float
     width: float                        # across the lanes
+    # a rectangle square to its lanes (a file's corner1/corner2 zone): every
+    # lane spans it whole, from `along` to `along_end`
+    rectangle: bool = False
+    along: float = 0.0
+    along_end: float = 0.0
+    centre: tuple[float, float] = (0.0, 0.0)    # of the vertices (centroid)
 
     @classmethod
     def of(cls, vertices: Sequence[tuple[float, float]]) -> "SweepZone":
@@ -420,14 +432,46 @@ class SweepZone:
             raise ValueError(problem)
         (ux, uy), (nx, ny) = _sweep_frame(pts)
         local = tuple((x * ux + y * uy, x * nx + y * ny) for x, y in pts)
-        cross_lo = min(c for _, c in local)
-        return cls(pts, (ux, uy), (nx, ny), local, cross_lo, max(c for _, c in local) - cross_lo)
+        cross_lo, cross_hi = min(c for _, c in local), max(c for _, c in local)
+        along, along_end = min(a for a, _ in local), max(a for a, _ in local)
+        corners = {(a, c) for a in (along, along_end) for c in (cross_lo, cross_hi)}
+        return cls(pts, (ux, uy), (nx, ny), local, cross_lo, cross_hi - cross_lo,
+                   len(pts) == 4 and set(local) == corners, along, along_end, centroid(pts))
 
     def lanes(self, spacing: float, overshoot: float, start_near: tuple[float, float] | None = None,
               turn_radius: float = 0.0, alternate: bool | None = None) -> list[Lane]:
         """polygon_lanes over this zone."""
         _check_lane_arguments(spacing, overshoot, turn_radius, start_near)
         return self.lay(spacing, overshoot, start_near, turn_radius, alternate)
+
+    def _rows(self, count: int, step: float, overshoot: float) -> list[tuple[float, float, float]]:
+        """(cross, along start, along end) of each of ``count`` lanes ``step``
+        apart: the zone's along-track extent over the lane's strip (its
+        vertices in the strip, and where its edges cross the strip's two
+        sides; a side shared by two strips is crossed once), ``overshoot``
+        beyond both ends."""
+        local, lo = self.local, self.cross_lo
+        if self.rectangle:
+            return [(lo + (k + 0.5) * step, self.along - overshoot, self.along_end + overshoot)
+                    for k in range(count)]
+        n = len(local)
+        sides = [lo + j * step for j in range(count + 1)]
+        rows = []
+        # where the edges cross each side, once per side
+        crossings: list[list[float]] = [[] for _ in sides]
+        for i in range(n):
+            (a0, c0), (a1, c1) = local[i], local[(i + 1) % n]
+            if c0 == c1:
+                continue
+            for j, c in enumerate(sides):
+                t = (c - c0) / (c1 - c0)
+                if 0.0 <= t <= 1.0:
+                    crossings[j].append(a0 + t * (a1 - a0))
+        for k in range(count):
+            below, above = sides[k] - 1e-9, sides[k + 1] + 1e-9
+            values = crossings[k] + crossings[k + 1] + [a for a, c in local if below <= c <= above]
+            rows.append((lo + (k + 0.5) * step, min(values) - overshoot, max(values) + overshoot))
+        return rows
 
     def lay(self, spacing: float, overshoot: float, start_near: tuple[float, float] | None,
             turn_radius: float, alternate: bool | None) -> list[Lane]:
@@ -436,11 +480,7 @@ class SweepZone:
         cross_lo, cross = self.cross_lo, self.width
         count = max(1, math.ceil(cross / spacing - _EPS))
         step = cross / count
-        rows = []
-        for k in range(count):
-            c = cross_lo + (k + 0.5) * step
-            a_lo, a_hi = _along_extent(local, c - step / 2, c + step / 2)
-            rows.append((c, a_lo - overshoot, a_hi + overshoot))
+        rows = self._rows(count, step, overshoot)
 
         skip = 1
         if alternate is None:
@@ -450,35 +490,38 @@ class SweepZone:
         order = alternate_order(count, skip) if alternate else list(range(count))
 
         def point(along: float, across: float) -> tuple[float, float]:
+            # to 1e-9 m, so an axis-aligned zone's lanes are its round numbers
+            # (round(v * 1e9) / 1e9: round(v, 9) within an ulp, at half its cost)
             x = along * ux + across * nx
             y = along * uy + across * ny
-            return (float(round(x, 9)) + 0.0, float(round(y, 9)) + 0.0)
+            return (round(x * 1e9) / 1e9 + 0.0, round(y * 1e9) / 1e9 + 0.0)
 
-        def plan(reverse_order: bool, reverse_first: bool) -> list[Lane]:
-            seq = order[::-1] if reverse_order else order
-            lanes = []
-            # each row's two ends, once: a lane's ends are the row's, maybe swapped
-            for index, row in enumerate(seq):
-                c, a0, a1 = rows[row]
-                p0, p1 = point(a0, c), point(a1, c)
-                backwards = (index % 2 == 1) != reverse_first
-                lanes.append(Lane(index, p1, p0) if backwards else Lane(index, p0, p1))
-            return lanes
+        ends = [(point(a0, c), point(a1, c)) for c, a0, a1 in rows]   # each row's two ends, once
+        reverse_order = reverse_first = False
+        if start_near is not None:
+            # Only the first point decides between the four starts (the
+            # first of equals: low lane first, flown forward)
+            best = math.inf
+            for ro in (False, True):
+                first = ends[order[-1] if ro else order[0]]
+                for rf in (False, True):
+                    d = math.dist(first[rf], start_near)
+                    if d < best:
+                        best, reverse_order, reverse_first = d, ro, rf
+        lanes = []
+        for index, row in enumerate(order[::-1] if reverse_order else order):
+            p0, p1 = ends[row]
+            backwards = (index % 2 == 1) != reverse_first
+            lanes.append(_lane(index, p1, p0) if backwards else _lane(index, p0, p1))
+        return lanes
 
-        if start_near is None:
-            return plan(False, False)
 
-        # Only the first point decides between the four starts: build the chosen
-        # plan alone (the first of equals, as min() over all four would).
-        best = None
-        for ro in (False, True):
-            c, a0, a1 = rows[order[-1] if ro else order[0]]
-            for rf in (False, True):
-                d = math.dist(point(a1 if rf else a0, c), start_near)
-                if best is None or d < best[0]:
-                    best = (d, ro, rf)
-        assert best is not None
-        return plan(best[1], best[2])
+def _lane(index: int, start: tuple[float, float], end: tuple[float, float]) -> Lane:
+    """Lane(index, start, end) without the frozen dataclass's __init__, which
+    sets each field through object.__setattr__ (a sixth of laying a zone)."""
+    lane = object.__new__(Lane)
+    lane.__dict__.update(index=index, start=start, end=end)
+    return lane
 
 
 def rectangle_vertices(corner1: tuple[float, float],

@@ -120,3 +120,36 @@ def test_bad_inputs():
         allocate([Candidate("stuck", (0.0, 0.0), 0.0, FW)], [WEST])
     with pytest.raises(ValueError):
         allocate([RED], [WEST], priority_weight=math.nan)
+
+
+def _greedy_by_hand(cands, jobs, w):
+    """The paper's greedy as written: again and again, the cheapest
+    (cost, job, candidate) among the pairs still free."""
+    free_j, free_c, out = set(range(len(jobs))), set(range(len(cands))), []
+    while True:
+        pairs = [(travel_time(c, j) - w * j.priority, ji, ci)
+                 for ji, j in enumerate(jobs) for ci, c in enumerate(cands)
+                 if ji in free_j and ci in free_c and c.type == j.aircraft_type and j.needs <= c.capabilities]
+        if not pairs:
+            return out
+        _, ji, ci = min(pairs)
+        out.append((cands[ci].name, jobs[ji].name))
+        free_j.discard(ji)
+        free_c.discard(ci)
+
+
+def test_allocate_is_the_greedy_as_written_on_random_fleets():
+    import random
+    rnd = random.Random(5)
+    types = list(AircraftType)
+    for _ in range(300):
+        cands = [Candidate(f"a{i}", (rnd.randint(-5, 5) * 100.0, rnd.randint(-5, 5) * 100.0),
+                           rnd.choice([10.0, 15.0]), rnd.choice(types),
+                           frozenset(rnd.sample(["camera", "lidar"], rnd.randint(0, 2))))
+                 for i in range(rnd.randint(0, 6))]
+        jobs = [Job(f"t{i}", (rnd.randint(-5, 5) * 100.0, rnd.randint(-5, 5) * 100.0), rnd.randint(0, 3),
+                    rnd.choice(types), frozenset(rnd.sample(["camera", "lidar"], rnd.randint(0, 1))))
+                for i in range(rnd.randint(0, 6))]
+        w = rnd.choice([0.0, 60.0])
+        got = [(a.aircraft, a.task) for a in allocate(cands, jobs, w)]
+        assert got == _greedy_by_hand(cands, jobs, w)

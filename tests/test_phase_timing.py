@@ -8,15 +8,14 @@ import time
 
 import pytest
 
-import planner.runtime.controller as controller_module
 from planner.clock import MissionClock
-from planner.coverage import polygon_lanes, turn_radius
+from planner.coverage import SweepZone, polygon_lanes, turn_radius
 from planner.link.wire import MAV
 from planner.mission.model import AircraftStatus, SurveyTask
 from planner.mission.xmlio import load_mission
 from planner.profiles import profile_for
 from planner.runtime.controller import BANK_LIMIT_DEG, MissionController, RunOptions
-from planner.runtime.phases import PhaseSample
+from planner.runtime.phases import PhaseClock, PhaseSample
 from planner.runtime.timeline import Timeline
 
 from .support import ROOT
@@ -43,12 +42,13 @@ def test_the_starting_decision_lays_each_zone_once_from_its_aircraft(monkeypatch
     """Feasibility is checked on the lanes the aircraft would fly, not on a
     second set laid from no particular corner."""
     calls = []
+    lanes = SweepZone.lanes
 
-    def counted(*args, **kwargs):
+    def counted(zone, *args, **kwargs):
         calls.append(args)
-        return polygon_lanes(*args, **kwargs)
+        return lanes(zone, *args, **kwargs)
 
-    monkeypatch.setattr(controller_module, "polygon_lanes", counted)
+    monkeypatch.setattr(SweepZone, "lanes", counted)
     c = _circling(Timeline())
     plans = asyncio.run(c._commit(0.0, PhaseSample()))
     surveys = [t for t in c.mission.tasks if isinstance(t, SurveyTask)]
@@ -81,7 +81,7 @@ def test_recording_the_timeline_is_timed_apart_from_compute():
 def test_compute_is_the_threads_cpu_not_time_spent_off_the_core():
     """A loaded machine takes the core away mid-decision (a sleep here):
     that counts in the phase's wall time, not in its compute."""
-    clock = controller_module.PhaseClock()
+    clock = PhaseClock()
     with clock.phase("starting") as sample:
         with clock.computing(sample):
             time.sleep(0.05)                      # off the core

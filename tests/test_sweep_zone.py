@@ -78,3 +78,29 @@ def test_to_int_many_is_to_int_of_each_point():
     rnd = random.Random(3)
     pts = [(rnd.uniform(-2e4, 2e4), rnd.uniform(-2e4, 2e4)) for _ in range(20000)]
     assert o.to_int_many(pts) == [o.to_int(x, y) for x, y in pts]
+
+
+def test_a_rectangle_lays_as_the_general_polygon_does():
+    """The rectangle's shortcut (every lane spans it whole) gives what the
+    strip-by-strip extents give."""
+    rnd = random.Random(9)
+    for _ in range(300):
+        x0, y0, w, h = (rnd.randint(-2000, 2000), rnd.randint(-2000, 2000),
+                        rnd.randint(10, 1500), rnd.randint(10, 1500))
+        zone = SweepZone.of([(x0, y0), (x0 + w, y0), (x0 + w, y0 + h), (x0, y0 + h)])
+        assert zone.rectangle
+        general = dataclasses.replace(zone, rectangle=False)
+        spacing, radius = rnd.uniform(5, 300), rnd.choice([0.0, rnd.uniform(5, 120)])
+        near = (rnd.uniform(-4e3, 4e3), rnd.uniform(-4e3, 4e3))
+        assert zone.lanes(spacing, radius, near, radius) == general.lanes(spacing, radius, near, radius)
+    assert not SweepZone.of([(0, 0), (100, 0), (120, 50), (0, 50)]).rectangle      # a trapezoid
+    assert not SweepZone.of([(0, 0), (100, 30), (70, 130), (-30, 100)]).rectangle  # slanted: the general way
+
+
+def test_at_each_is_quick_at_each_point():
+    from planner.link.wire import MAV, MissionItem
+    points = [(434622300 + i, 12728900 - 7 * i) for i in range(20)]
+    assert MissionItem.at_each(MAV.MAV_CMD_NAV_WAYPOINT, points, 80.0) == [
+        MissionItem.quick(MAV.MAV_CMD_NAV_WAYPOINT, x=x, y=y, z=80.0) for x, y in points]
+    assert MissionItem.at_each(MAV.MAV_CMD_NAV_WAYPOINT, points, 80.0)[0] == MissionItem(
+        MAV.MAV_CMD_NAV_WAYPOINT, x=points[0][0], y=points[0][1], z=80.0)

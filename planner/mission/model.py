@@ -12,11 +12,12 @@ are UTM-local relative to HOME, see its Fig. 4).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 
-from planner.coverage import SweepZone
+from planner.coverage import SweepZone, centroid
 
 
 class AircraftStatus(str, Enum):
@@ -157,7 +158,7 @@ class AircraftSpec:
     endurance: float | None = None
     reserve: float = DEFAULT_RESERVE
 
-    @property
+    @functools.cached_property
     def all_capabilities(self) -> frozenset[str]:
         """Declared capabilities plus those implied by the type
         (``IMPLIED_CAPABILITIES``)."""
@@ -374,8 +375,10 @@ class Mission:
         or the centroid of the survey zone's vertices."""
         if isinstance(task, InspectTask):
             return self.waypoint(task.point).xy
-        pts = self.zone(task)
-        return (sum(p[0] for p in pts) / len(pts), sum(p[1] for p in pts) / len(pts))
+        known = self._sweep_zones.get(task.name)
+        if known is not None and known[0] is task:
+            return known[1].centre
+        return centroid(self.zone(task))
 
     def waypoint(self, name: str) -> Waypoint:
         """The waypoint called ``name``; KeyError if none (a validated

@@ -95,9 +95,8 @@ class MissionBuilder:
     def survey(self, spec: AircraftSpec, profile: AutopilotProfile, lanes: list[Lane],
                from_lane: int, altitude: float) -> PlannedMission:
         flown = lanes[from_lane:]
-        quick, waypoint = MissionItem.quick, MAV.MAV_CMD_NAV_WAYPOINT
         ends = self.origin.to_int_many([p for lane in flown for p in (lane.start, lane.end)])
-        body = [quick(waypoint, x=lat, y=lon, z=altitude) for lat, lon in ends]
+        body = MissionItem.at_each(MAV.MAV_CMD_NAV_WAYPOINT, ends, altitude)
         lane_ends = {2 * k + 1: lane.index for k, lane in enumerate(flown)}   # item -> lane it ends
         loiter_index = len(body)
         body += self._standby_and_landing(spec)
