@@ -8,6 +8,9 @@ out/bench.json) and a growth plot (out/bench-growth.png).
   * phases: `python -m planner run missions/paper.xml --event 170:kill:red`
     against `python -m sitl`, RUNS times; medians of the planner's own phase
     timers (compute, and wall including the MAVLink exchanges).
+  * decision: the paper's starting decision in this process
+    (scripts/bench_decision): its instructions, and its CPU back to back
+    and after a pause beside a yardstick of the machine's cold penalty.
   * replanning: from the same runs' .tlog (stamped unix_start + mission time,
     so wall = mission time / speedup): red's first message saying it fails
     -> the planner declares it DEAD -> first message to the replacement ->
@@ -40,6 +43,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))
 
+import bench_decision  # noqa: E402
 from bench_sitl import cpu_seconds, machine, rss_kb  # noqa: E402
 
 PHASE_AIM_COMPUTE_MS, PHASE_AIM_WALL_MS, REPLAN_AIM_MS = 1.0, 50.0, 50.0
@@ -538,6 +542,8 @@ def table(result: dict) -> str:
         ok = s["compute_ms"] < PHASE_AIM_COMPUTE_MS and s["wall_ms"] < PHASE_AIM_WALL_MS
         lines.append(f"{name:<16}{s['compute_ms']:>11.3f}{s.get('record_ms', float('nan')):>10.3f}"
                      f"{s['wall_ms']:>10.2f}{s['paper_ms']:>10}   {'met' if ok else 'MISSED'}")
+    if "decision" in result:
+        lines += ["", bench_decision.table(result["decision"])]
     r = result["phases"]["replanning"]
     lines += ["", f"== replanning latency (wall, median of {r['runs']} runs; aim < {REPLAN_AIM_MS:g} ms "
                   "after detection) ==",
@@ -611,6 +617,7 @@ def main(argv: list[str] | None = None) -> int:
     result: dict = {"machine": {**machine(), "event_loop": loop_name()}}
     t0 = time.monotonic()
     result["phases"] = bench_phases(ns.runs, ns.speedup)
+    result["decision"] = bench_decision.measure(20)
     result["transfer"] = bench_transfer(sizes, ns.repeats)
     points = []
     for n in fleets:
