@@ -593,7 +593,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=3, help="paper-scenario runs for the phase medians")
     ap.add_argument("--speedup", type=float, default=20.0, help="speedup of the paper-scenario runs")
     ap.add_argument("--sizes", default="10,100,1000", help="mission items for the transfer figures")
-    ap.add_argument("--repeats", type=int, default=3, help="transfers per size")
+    ap.add_argument("--repeats", type=int, default=8, help="transfers per size and turn")
     ap.add_argument("--fleets", default="10,30,100", help="fleet sizes for the scale figures")
     ap.add_argument("--window", type=float, default=0,
                     help="seconds per scale point (0: 60 + N: launches 0.5 s apart, then the first "
