@@ -340,10 +340,12 @@ class Mission:
         """The survey's zone ready to lay lanes in (planner.coverage.SweepZone);
         ValueError if it is not a convex polygon. A part of a shared zone,
         not in the file, is checked when asked for."""
+        return self._framed(task) or SweepZone.of(self.zone(task))
+
+    def _framed(self, task: SurveyTask) -> SweepZone | None:
+        """The zone framed when the mission was made, if `task` is the file's."""
         known = self._sweep_zones.get(task.name)
-        if known is None or known[0] is not task:
-            return SweepZone.of(self.zone(task))
-        return known[1]
+        return known[1] if known is not None and known[0] is task else None
 
     @property
     def surveys(self) -> tuple[SurveyTask, ...]:
@@ -375,10 +377,8 @@ class Mission:
         or the centroid of the survey zone's vertices."""
         if isinstance(task, InspectTask):
             return self.waypoint(task.point).xy
-        known = self._sweep_zones.get(task.name)
-        if known is not None and known[0] is task:
-            return known[1].centre
-        return centroid(self.zone(task))
+        zone = self._framed(task)
+        return zone.centre if zone is not None else centroid(self.zone(task))
 
     def waypoint(self, name: str) -> Waypoint:
         """The waypoint called ``name``; KeyError if none (a validated
