@@ -215,22 +215,6 @@ def _sweep_frame(vertices: Sequence[tuple[float, float]]) -> tuple[tuple[float, 
     return best[1], best[2]
 
 
-def _along_extent(local: Sequence[tuple[float, float]], lo: float, hi: float) -> tuple[float, float]:
-    """Along-track extent of the convex polygon (in sweep coordinates
-    (along, cross)) within the strip lo <= cross <= hi."""
-    values = [a for a, c in local if lo - 1e-9 <= c <= hi + 1e-9]
-    n = len(local)
-    for i in range(n):
-        (a0, c0), (a1, c1) = local[i], local[(i + 1) % n]
-        if c0 == c1:
-            continue
-        for c in (lo, hi):
-            t = (c - c0) / (c1 - c0)
-            if 0.0 <= t <= 1.0:
-                values.append(a0 + t * (a1 - a0))
-    return min(values), max(values)
-
-
 def alternate_order(count: int, skip: int) -> list[int]:
     """An order to fly ``count`` neighbouring lanes (0..count-1) so that
     consecutive lanes are at least ``skip`` lanes apart, as short as can be
